@@ -2,7 +2,7 @@
 //! one frame, and each alone (the ground's core, the spacecraft's core), against the raw
 //! `aes-gcm` seal + open, seal and open of the same payload in the same run.
 
-use aes_gcm::aead::{AeadInPlace, KeyInit};
+use aes_gcm::aead::{AeadInOut, KeyInit};
 use aes_gcm::{Aes256Gcm, Nonce};
 use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion, Throughput};
 use stack::link::{FrameType, TcFrameRepr};
@@ -86,12 +86,12 @@ fn bench(c: &mut Criterion) {
             |b, _| {
                 b.iter(|| {
                     let iv = nonce();
-                    let nonce = Nonce::from_slice(&iv);
+                    let nonce = Nonce::from(iv);
                     let tag = cipher
-                        .encrypt_in_place_detached(nonce, &aad, &mut buf)
+                        .encrypt_inout_detached(&nonce, &aad, buf.as_mut_slice().into())
                         .unwrap();
                     cipher
-                        .decrypt_in_place_detached(nonce, &aad, &mut buf, &tag)
+                        .decrypt_inout_detached(&nonce, &aad, buf.as_mut_slice().into(), &tag)
                         .unwrap();
                 })
             },
@@ -100,7 +100,7 @@ fn bench(c: &mut Criterion) {
             b.iter(|| {
                 let iv = nonce();
                 cipher
-                    .encrypt_in_place_detached(Nonce::from_slice(&iv), &aad, &mut buf)
+                    .encrypt_inout_detached(&iv.into(), &aad, buf.as_mut_slice().into())
                     .unwrap()
             })
         });
@@ -109,14 +109,14 @@ fn bench(c: &mut Criterion) {
         let iv = nonce();
         let mut sealed = buf.clone();
         let tag = cipher
-            .encrypt_in_place_detached(Nonce::from_slice(&iv), &aad, &mut sealed)
+            .encrypt_inout_detached(&iv.into(), &aad, sealed.as_mut_slice().into())
             .unwrap();
         group.bench_with_input(BenchmarkId::new("raw_aes_gcm_open", len), &len, |b, _| {
             b.iter_batched_ref(
                 || sealed.clone(),
                 |ct| {
                     cipher
-                        .decrypt_in_place_detached(Nonce::from_slice(&iv), &aad, ct, &tag)
+                        .decrypt_inout_detached(&iv.into(), &aad, ct.as_mut_slice().into(), &tag)
                         .unwrap()
                 },
                 BatchSize::SmallInput,

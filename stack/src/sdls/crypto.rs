@@ -4,11 +4,11 @@
 //! [`Cipher`] with the expanded key, built once when the SA is started; AES round keys and CMAC
 //! state are zeroized on drop by the crates' `zeroize` features.
 
-use aes::cipher::{BlockEncryptMut, InnerIvInit};
+use aes::cipher::array::Array;
+use aes::cipher::{BlockModeDecrypt, BlockModeEncrypt, InnerIvInit};
 use aes::Aes256;
 use aes_gcm::aead::consts::{U12, U13, U14, U15, U16};
-use aes_gcm::aead::generic_array::GenericArray;
-use aes_gcm::aead::{AeadInPlace, KeyInit};
+use aes_gcm::aead::{AeadInOut, KeyInit};
 use aes_gcm::AesGcm;
 use cmac::{Cmac, Mac};
 use hmac::Hmac;
@@ -56,7 +56,7 @@ macro_rules! with_gcm {
 
 impl GcmCipher {
     fn new(key: &SecretKey, tag_len: usize) -> Option<Self> {
-        let k = GenericArray::from_slice(key.expose_secret());
+        let k = key.expose_secret().into();
         Some(match tag_len {
             12 => Self::T12(Gcm::new(k)),
             13 => Self::T13(Gcm::new(k)),
@@ -69,10 +69,10 @@ impl GcmCipher {
     }
 
     fn seal(&self, iv: &[u8; GCM_IV_LEN], aad: &[u8], buf: &mut [u8], tag: &mut [u8]) {
-        let nonce = GenericArray::from_slice(iv);
+        let nonce = iv.into();
         with_gcm!(self, c => {
             // Infallible for inputs shorter than the 2^36-octet GCM limit.
-            if let Ok(t) = c.encrypt_in_place_detached(nonce, aad, buf) {
+            if let Ok(t) = c.encrypt_inout_detached(nonce, aad, buf.into()) {
                 let n = tag.len().min(t.len());
                 tag[..n].copy_from_slice(&t[..n]);
             }
@@ -80,18 +80,14 @@ impl GcmCipher {
     }
 
     fn open(&self, iv: &[u8; GCM_IV_LEN], aad: &[u8], buf: &mut [u8], tag: &[u8]) -> bool {
-        let nonce = GenericArray::from_slice(iv);
+        let nonce = iv.into();
         with_gcm!(self, c => {
-            if tag.len() != c_tag_len(c) {
+            let Ok(tag) = tag.try_into() else {
                 return false;
-            }
-            c.decrypt_in_place_detached(nonce, aad, buf, GenericArray::from_slice(tag)).is_ok()
+            };
+            c.decrypt_inout_detached(nonce, aad, buf.into(), tag).is_ok()
         })
     }
-}
-
-fn c_tag_len<T: aes_gcm::TagSize>(_: &Gcm<T>) -> usize {
-    T::USIZE
 }
 
 /// An SA's algorithm keyed with its key: what SDLS's TC and TM processing call per frame.
@@ -134,12 +130,12 @@ impl Cipher {
                 })?)
             }
             Algorithm::Aes256Cbc => {
-                let k = GenericArray::from_slice(key.expose_secret());
+                let k = key.expose_secret().into();
                 CipherKind::Cbc(Box::new((aes::Aes256Enc::new(k), aes::Aes256Dec::new(k))))
             }
-            Algorithm::Aes256Cmac => CipherKind::Cmac(<Cmac<Aes256> as KeyInit>::new(
-                GenericArray::from_slice(key.expose_secret()),
-            )),
+            Algorithm::Aes256Cmac => {
+                CipherKind::Cmac(<Cmac<Aes256> as KeyInit>::new(key.expose_secret().into()))
+            }
             Algorithm::HmacSha256 => CipherKind::Hmac(
                 <Hmac<Sha256> as KeyInit>::new_from_slice(key.expose_secret()).map_err(|_| {
                     SdlsError::KeyLength {
@@ -180,21 +176,16 @@ impl Cipher {
     /// AES-256-CBC encryption in place of whole blocks (SP 800-38A §6.2).
     pub fn cbc_encrypt(&self, iv: &[u8; AES_BLOCK_LEN], buf: &mut [u8]) {
         if let CipherKind::Cbc(keys) = &self.kind {
-            let mut enc = cbc::Encryptor::inner_iv_init(keys.0.clone(), iv.into());
-            for block in buf.chunks_exact_mut(AES_BLOCK_LEN) {
-                enc.encrypt_block_mut(GenericArray::from_mut_slice(block));
-            }
+            let (blocks, _) = Array::slice_as_chunks_mut(buf);
+            cbc::Encryptor::inner_iv_init(keys.0.clone(), iv.into()).encrypt_blocks(blocks);
         }
     }
 
     /// AES-256-CBC decryption in place of whole blocks (SP 800-38A §6.2).
     pub fn cbc_decrypt(&self, iv: &[u8; AES_BLOCK_LEN], buf: &mut [u8]) {
-        use aes::cipher::BlockDecryptMut;
         if let CipherKind::Cbc(keys) = &self.kind {
-            let mut dec = cbc::Decryptor::inner_iv_init(keys.1.clone(), iv.into());
-            for block in buf.chunks_exact_mut(AES_BLOCK_LEN) {
-                dec.decrypt_block_mut(GenericArray::from_mut_slice(block));
-            }
+            let (blocks, _) = Array::slice_as_chunks_mut(buf);
+            cbc::Decryptor::inner_iv_init(keys.1.clone(), iv.into()).decrypt_blocks(blocks);
         }
     }
 
@@ -235,5 +226,24 @@ impl Cipher {
             CipherKind::Clear => tag.is_empty(),
             CipherKind::Cbc(_) => false,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Fails to compile if a keyed state this module holds stops wiping itself on drop (the
+    /// crates' `zeroize` features; 355.0-B-2 §6.4 keeps keys confidential).
+    #[test]
+    fn keyed_states_zeroize_on_drop() {
+        fn wipes<T: zeroize::ZeroizeOnDrop>() {}
+        wipes::<aes::Aes256Enc>();
+        wipes::<aes::Aes256Dec>();
+        wipes::<Gcm<U16>>();
+        // The MAC wrappers hold their keyed state in these cores (CMAC's subkeys and cipher;
+        // HMAC's inner and outer SHA-256 states), which wipe themselves.
+        wipes::<cmac::block_api::CmacCore<Aes256>>();
+        wipes::<<Sha256 as hmac::EagerHash>::Core>();
     }
 }

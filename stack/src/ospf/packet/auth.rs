@@ -8,7 +8,7 @@
 
 use core::net::Ipv6Addr;
 
-use hmac::{Hmac, Mac};
+use hmac::{Hmac, KeyInit, Mac};
 use sha1::Sha1;
 use sha2::{Sha256, Sha384, Sha512};
 
@@ -59,8 +59,14 @@ pub struct AuthKey {
     pub sa_id: u16,
     /// Hash.
     pub algorithm: AuthAlgorithm,
-    /// Key octets.
+    /// Key octets, wiped when the key is dropped.
     pub key: Vec<u8>,
+}
+
+impl Drop for AuthKey {
+    fn drop(&mut self) {
+        zeroize::Zeroize::zeroize(&mut self.key);
+    }
 }
 
 impl core::fmt::Debug for AuthKey {
@@ -108,7 +114,9 @@ impl<'a> AuthTrailer<'a> {
 }
 
 fn hmac_digest(key: &AuthKey, parts: &[&[u8]]) -> Vec<u8> {
-    let mut k = key.key.clone();
+    // Sized up front: a reallocation would leave an unwiped copy of the key behind.
+    let mut k = zeroize::Zeroizing::new(Vec::with_capacity(key.key.len() + PROTOCOL_ID.len()));
+    k.extend_from_slice(&key.key);
     k.extend_from_slice(&PROTOCOL_ID);
     macro_rules! run {
         ($hash:ty) => {{
