@@ -1,12 +1,15 @@
 //! The OSPFv3 constellation simulator on a small Walker (3 planes × 10, one station, same code
 //! path as the reference mission): plain OSPF loses probes across predicted hand-overs and the
 //! contact plan (make-before-break, ordered FIB) loses none; the routers converge to one database and forward
-//! without loops whenever the topology has been quiet for a while.
+//! without loops whenever the topology has been quiet for a while; a reroute is timed from the
+//! failure's detection on.
 
 use gsd::orbit::frames::TemeToItrf;
 use gsd::orbit::walker::Walker;
 use gsd::orbit::{EarthOrientation, Propagator, Station, UtcTime};
-use gsd::sim::ospf::{run, LinkKind, Mode, Network, Scenario};
+use std::time::Duration;
+
+use gsd::sim::ospf::{reroute_times, run, LinkKind, Mode, Network, Scenario};
 
 /// Convergence allowance after the last link change: MinLSInterval (5 s), LONG_SPF_DELAY and the
 /// oFIB ranks (< 4 s) and flooding, with margin.
@@ -88,4 +91,31 @@ fn contact_plan_loses_nothing_plain_ospf_does_and_routing_converges() {
         plain.lost() > 0,
         "plain OSPF lost nothing: the scenario tests nothing"
     );
+}
+
+#[test]
+fn a_reroute_counts_from_the_failures_detection() {
+    let scenario = scenario();
+    let plan = scenario.contact_plan().unwrap();
+    let t = stack::ospf::Timers::default();
+    for (mode, detected) in [
+        // The link layer reports the cut at once.
+        (Mode::LinkLayer, Duration::ZERO..=Duration::ZERO),
+        // RouterDeadInterval after the last Hello heard: 30–40 s after the cut.
+        (
+            Mode::HelloOnly,
+            t.dead_interval - t.hello_interval..=t.dead_interval,
+        ),
+    ] {
+        let reroutes = reroute_times(&plan, &scenario, mode, 2);
+        assert!(!reroutes.is_empty(), "{mode:?}: no failure placed");
+        for r in reroutes {
+            let (Some(delivered), Some(at)) = (r.delivered, r.detected) else {
+                panic!("{mode:?}: {r:?}");
+            };
+            assert!(detected.contains(&at), "{mode:?}: {r:?}");
+            assert_eq!(r.time(), Some(delivered.max(at)));
+            assert_eq!(r.restored_by_another_change(), delivered < at);
+        }
+    }
 }

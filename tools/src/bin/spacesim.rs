@@ -158,6 +158,10 @@ enum Command {
         /// Only this mode (`aware`, `link-layer`, `hello`); all three by default.
         #[arg(long)]
         mode: Option<String>,
+        /// Start the routers this many seconds into the plan (the warm-up and the measured hours
+        /// follow), to replay one stretch of a longer run.
+        #[arg(long, default_value_t = 0.0)]
+        start: f64,
     },
 }
 
@@ -219,7 +223,8 @@ fn main() -> ExitCode {
             hours,
             failures,
             mode,
-        } => ospf(hours, failures, mode.as_deref()),
+            start,
+        } => ospf(hours, failures, mode.as_deref(), start),
         Command::Cop1Goodput {
             rate_bps,
             frames,
@@ -628,11 +633,11 @@ fn run_kernel_peer(
     Ok(began)
 }
 
-fn ospf(hours: f64, failures: usize, only: Option<&str>) -> ExitCode {
+fn ospf(hours: f64, failures: usize, only: Option<&str>, start: f64) -> ExitCode {
     use gsd::sim::ospf::{reroute_times, run, LinkKind, Mode, Scenario};
     let started = std::time::Instant::now();
     let scenario = match Scenario::reference(hours) {
-        Ok(s) => s,
+        Ok(s) => s.starting_at(start),
         Err(e) => {
             eprintln!("spacesim: {e}");
             return ExitCode::FAILURE;
@@ -653,8 +658,8 @@ fn ospf(hours: f64, failures: usize, only: Option<&str>) -> ExitCode {
         )
     });
     println!(
-        "contact plan: {hours} h + 5 min warm-up, links (changes): in-plane {:?}, cross-plane {:?}, \
-         ground {:?}; built in {:.1} s",
+        "contact plan: {hours} h + 5 min warm-up from {start} s, links (changes): in-plane {:?}, \
+         cross-plane {:?}, ground {:?}; built in {:.1} s",
         kinds[0],
         kinds[1],
         kinds[2],
@@ -702,6 +707,9 @@ fn ospf(hours: f64, failures: usize, only: Option<&str>) -> ExitCode {
         if r.stalls > 0 {
             println!("  ({} router timers stayed due after running)", r.stalls);
         }
+        if mode == Mode::ContactPlan {
+            println!("  ({} planned changes could not be spread apart)", r.crowded);
+        }
         lsas.push(r.per_day(r.flood.lsas));
     }
     if let [aware, plain, _] = lsas[..] {
@@ -710,22 +718,35 @@ fn ospf(hours: f64, failures: usize, only: Option<&str>) -> ExitCode {
             aware / plain
         );
     }
-    println!("\n| detection | failures | rerouted | min s | median s | max s |");
-    println!("|---|---|---|---|---|---|");
+    println!(
+        "\n| detection | failures | rerouted | min s | median s | max s | restored first by another change |"
+    );
+    println!("|---|---|---|---|---|---|---|");
     for (mode, name, _) in chosen().filter(|m| m.0 != Mode::ContactPlan && failures > 0) {
-        let mut times: Vec<f64> = reroute_times(&plan, &scenario, mode, failures)
-            .into_iter()
-            .flatten()
+        let reroutes = reroute_times(&plan, &scenario, mode, failures);
+        let mut times: Vec<f64> = reroutes
+            .iter()
+            .filter_map(|r| r.time())
             .map(|d| d.as_secs_f64())
             .collect();
         times.sort_by(f64::total_cmp);
         let at = |i: usize| times.get(i).map_or("-".into(), |t| format!("{t:.3}"));
+        let early: Vec<String> = reroutes
+            .iter()
+            .filter(|r| r.restored_by_another_change())
+            .filter_map(|r| Some(format!("{:.3} s", r.delivered?.as_secs_f64())))
+            .collect();
         println!(
-            "| {name} | {failures} | {} | {} | {} | {} |",
+            "| {name} | {failures} | {} | {} | {} | {} | {} |",
             times.len(),
             at(0),
             at(times.len() / 2),
-            at(times.len().saturating_sub(1))
+            at(times.len().saturating_sub(1)),
+            if early.is_empty() {
+                "-".into()
+            } else {
+                early.join(", ")
+            }
         );
     }
     println!("\ntotal wall time {:.1} s", started.elapsed().as_secs_f64());

@@ -3,6 +3,8 @@
 
 use std::time::Duration;
 
+use stack::ospf::neighbor::NeighborState;
+
 use super::network::{FloodStats, FlowStats, Mode, Network, NetworkConfig};
 use super::plan::{ContactPlan, LinkKind};
 use super::scenario::Scenario;
@@ -26,6 +28,8 @@ pub struct RunReport {
     pub measured_s: f64,
     /// Timers that stayed due after running (0 unless a router misbehaves).
     pub stalls: u64,
+    /// Planned changes the contact plan could not spread apart (`Network::crowded`).
+    pub crowded: usize,
 }
 
 impl RunReport {
@@ -50,6 +54,44 @@ impl RunReport {
     }
 }
 
+/// One unplanned failure: when the probe flow delivered again and when the routers noticed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Reroute {
+    /// From the cut to the arrival of the first probe sent after it (`None`: none within three
+    /// minutes).
+    pub delivered: Option<Duration>,
+    /// From the cut to the first instant an end of the link no longer held the adjacency (the
+    /// link layer's report, or RouterDeadInterval), to the probe interval (`None`: not within
+    /// three minutes).
+    pub detected: Option<Duration>,
+}
+
+impl Reroute {
+    /// The reroute time: the flow delivers again and the failure has been detected. A flow a
+    /// planned change elsewhere moved off the failed link before the routers noticed the failure
+    /// counts from the detection: its early recovery says nothing about failure handling.
+    pub fn time(&self) -> Option<Duration> {
+        Some(self.delivered?.max(self.detected?))
+    }
+
+    /// Whether the flow delivered again before the failure was detected (another change gave it
+    /// a path around the link).
+    pub fn restored_by_another_change(&self) -> bool {
+        self.delivered
+            .is_some_and(|d| self.detected.is_none_or(|t| d < t))
+    }
+}
+
+/// Whether node `a` holds a Full adjacency with node `b`.
+fn adjacent(net: &Network, a: usize, b: usize) -> bool {
+    let peer = net.nodes()[b].config().router_id;
+    net.nodes()[a].interfaces().iter().any(|i| {
+        i.neighbor
+            .as_ref()
+            .is_some_and(|n| n.router_id == peer && n.state == NeighborState::Full)
+    })
+}
+
 fn config(scenario: &Scenario, mode: Mode, start_s: f64) -> NetworkConfig {
     NetworkConfig {
         mode,
@@ -61,7 +103,7 @@ fn config(scenario: &Scenario, mode: Mode, start_s: f64) -> NetworkConfig {
     }
 }
 
-/// The network of `plan` in `mode`, warmed up, then run to the end of the plan; `check` sees the
+/// The network of `plan` in `mode`, started at the scenario's `start_s` and warmed up, then run to the end of the plan; `check` sees the
 /// network every `check_every_s` of the measured part.
 pub fn run(
     plan: &ContactPlan,
@@ -70,10 +112,10 @@ pub fn run(
     check_every_s: f64,
     mut check: impl FnMut(&Network),
 ) -> RunReport {
-    let mut net = Network::new(plan, config(scenario, mode, 0.0));
-    net.run_until(scenario.warmup_s);
+    let mut net = Network::new(plan, config(scenario, mode, scenario.start_s));
+    let mut t = scenario.start_s + scenario.warmup_s;
+    net.run_until(t);
     let before = net.flood();
-    let mut t = scenario.warmup_s;
     while t < plan.duration_s {
         t = (t + check_every_s).min(plan.duration_s);
         net.run_until(t);
@@ -90,27 +132,28 @@ pub fn run(
             lsu_octets: after.lsu_octets - before.lsu_octets,
             lsas: after.lsas - before.lsas,
         },
-        measured_s: plan.duration_s - scenario.warmup_s,
+        measured_s: plan.duration_s - scenario.start_s - scenario.warmup_s,
         stalls: net.stalls(),
+        crowded: net.crowded(),
     }
 }
 
-/// Reroute times after `failures` unplanned ISL failures spread over the plan: each in a fresh
+/// Reroutes after `failures` unplanned ISL failures spread over the plan: each in a fresh
 /// network started a warm-up before it, cutting the middle ISL of the path of probe flow
-/// `i mod flows` (or the next flow with a path; if none has one, 10 s later); the time
-/// from the cut to the first probe sent after it that arrives (`None`: none within three minutes).
+/// `i mod flows` (or the next flow with a path; if none has one, 10 s later); when a probe sent
+/// after the cut first arrives and when an end of the link first dropped the adjacency.
 /// A failure that finds no flow with a path before the plan ends is left out.
 pub fn reroute_times(
     plan: &ContactPlan,
     scenario: &Scenario,
     mode: Mode,
     failures: usize,
-) -> Vec<Option<Duration>> {
+) -> Vec<Reroute> {
     let flows = scenario.flows();
-    let span = plan.duration_s - scenario.warmup_s - REROUTE_WAIT_S;
+    let span = plan.duration_s - scenario.start_s - scenario.warmup_s - REROUTE_WAIT_S;
     (0..failures)
         .filter_map(|i| {
-            let start = span * i as f64 / failures as f64;
+            let start = scenario.start_s + span * i as f64 / failures as f64;
             let mut net = Network::new(plan, config(scenario, mode, start));
             let mut at = start + scenario.warmup_s;
             net.run_until(at);
@@ -136,8 +179,23 @@ pub fn reroute_times(
             };
             net.fail_link(link);
             net.watch(flow);
+            let (a, b) = (plan.links[link].a, plan.links[link].b);
+            let mut t = at;
+            let detected = loop {
+                if !adjacent(&net, a, b) || !adjacent(&net, b, a) {
+                    break Some(Duration::from_secs_f64(t - at));
+                }
+                if t >= at + REROUTE_WAIT_S {
+                    break None;
+                }
+                t += scenario.probe_interval.as_secs_f64();
+                net.run_until(t);
+            };
             net.run_until(at + REROUTE_WAIT_S);
-            Some(net.watched(flow))
+            Some(Reroute {
+                delivered: net.watched(flow),
+                detected,
+            })
         })
         .collect()
 }

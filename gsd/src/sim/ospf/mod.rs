@@ -18,7 +18,7 @@ pub mod plan;
 pub mod scenario;
 pub mod spread;
 
-pub use measure::{reroute_times, run, RunReport};
+pub use measure::{reroute_times, run, Reroute, RunReport};
 pub use network::{FloodStats, Flow, FlowStats, Losses, Mode, Network, NetworkConfig};
 pub use plan::{ContactPlan, IslRules, LinkKind};
 pub use scenario::{Scenario, ScenarioError};

@@ -340,6 +340,7 @@ impl<'p> Network<'p> {
             Spread {
                 lead_s: Timers::default().predicted_lead.as_secs_f64(),
                 gap_s: SPREAD_GAP_S,
+                router_gap_s: Timers::default().min_ls_interval.as_secs_f64() + spread::ADJACENCY_S,
                 isl: SPREAD_WINDOWS.0,
                 ground: SPREAD_WINDOWS.1,
             },

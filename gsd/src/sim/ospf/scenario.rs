@@ -31,6 +31,8 @@ pub struct Scenario {
     pub ground: Network,
     /// Length of the plan, seconds (warm-up included).
     pub duration_s: f64,
+    /// The routers start this far into the plan, seconds (0 unless a window is replayed).
+    pub start_s: f64,
     /// The first seconds of the plan let the network form; nothing is measured in them.
     pub warmup_s: f64,
     /// Ephemeris and link sampling step, seconds.
@@ -74,6 +76,7 @@ impl Scenario {
             walker,
             ground,
             duration_s,
+            start_s: 0.0,
             warmup_s: 300.0,
             step_s: 10.0,
             rules: IslRules::default(),
@@ -81,6 +84,14 @@ impl Scenario {
             probe_interval: Duration::from_millis(10),
             notice: Duration::from_secs(60),
         }
+    }
+
+    /// The same mission, its routers started `start_s` seconds into the plan (the plan grows by
+    /// as much: the measured part keeps its length), to replay one stretch of a long run.
+    pub fn starting_at(mut self, start_s: f64) -> Self {
+        self.duration_s += start_s - self.start_s;
+        self.start_s = start_s;
+        self
     }
 
     /// Node index of station `s`.
