@@ -708,7 +708,10 @@ fn ospf(hours: f64, failures: usize, only: Option<&str>, start: f64) -> ExitCode
             println!("  ({} router timers stayed due after running)", r.stalls);
         }
         if mode == Mode::ContactPlan {
-            println!("  ({} planned changes could not be spread apart)", r.crowded);
+            println!(
+                "  ({} planned changes could not be spread apart)",
+                r.crowded
+            );
         }
         lsas.push(r.per_day(r.flood.lsas));
     }

@@ -96,20 +96,22 @@ pub fn announce_at(links: &[PlanLink], s: Spread) -> (Vec<Vec<f64>>, usize) {
     let nodes = links.iter().map(|l| l.a.max(l.b) + 1).max().unwrap_or(0);
     // Per node, the originations placed so far: (instant, owner).
     let mut originating: Vec<Vec<(f64, usize)>> = vec![Vec::new(); nodes];
-    let reserve = |originating: &mut Vec<Vec<(f64, usize)>>, k: usize, x: f64| {
+    // (Time only moves on: what lies `router_gap_s` before `t` can no longer be in the way.)
+    let reserve = |originating: &mut Vec<Vec<(f64, usize)>>, k: usize, x: f64, t: f64| {
         let e = events[k];
         let link = &links[e.link];
-        for o in s.originations(link.changes[e.change].up) {
-            for n in [link.a, link.b] {
+        for n in [link.a, link.b] {
+            originating[n].retain(|&(r, _)| r > t - s.router_gap_s);
+            for o in s.originations(link.changes[e.change].up) {
                 originating[n].push((x + o, k));
             }
         }
     };
     // A change that cannot move (a ground loss) holds its instants from the start, so that
     // movable ones keep clear of them.
-    for k in 0..events.len() {
-        if events[k].start == events[k].end {
-            reserve(&mut originating, k, events[k].end);
+    for (k, e) in events.iter().enumerate() {
+        if e.start == e.end {
+            reserve(&mut originating, k, e.end, f64::NEG_INFINITY);
         }
     }
     let mut at: Vec<Vec<f64>> = links
@@ -147,7 +149,7 @@ pub fn announce_at(links: &[PlanLink], s: Spread) -> (Vec<Vec<f64>>, usize) {
         missed += usize::from(now.is_none());
         let x = t.min(e.end);
         if e.start != e.end {
-            reserve(&mut originating, k, x);
+            reserve(&mut originating, k, x, t);
         }
         let change = &links[e.link].changes[e.change];
         at[e.link][e.change] = x + if change.up { 0.0 } else { s.lead_s };
@@ -184,7 +186,7 @@ fn earliest(
     // The earliest clear instant is `t` or where an origination leaves another's neighbourhood.
     let mut candidates: Vec<f64> = others()
         .flat_map(|r| offsets.clone().map(move |o| r + s.router_gap_s - o))
-        .filter(|&x| x > t && x <= e.end)
+        .filter(|&x| x > t)
         .collect();
     candidates.push(t);
     candidates.sort_by(f64::total_cmp);
@@ -238,10 +240,18 @@ mod tests {
             };
             for (c, &a) in link.changes.iter().zip(at) {
                 let e = if c.up {
-                    assert!(a >= c.at_s && a <= c.at_s + w.late_s, "gain {a} for {}", c.at_s);
+                    assert!(
+                        a >= c.at_s && a <= c.at_s + w.late_s,
+                        "gain {a} for {}",
+                        c.at_s
+                    );
                     a
                 } else {
-                    assert!(a <= c.at_s && a >= c.at_s - w.early_s, "loss {a} for {}", c.at_s);
+                    assert!(
+                        a <= c.at_s && a >= c.at_s - w.early_s,
+                        "loss {a} for {}",
+                        c.at_s
+                    );
                     a - S.lead_s
                 };
                 effective.push(e);
