@@ -103,8 +103,8 @@ fn config(scenario: &Scenario, mode: Mode, start_s: f64) -> NetworkConfig {
     }
 }
 
-/// The network of `plan` in `mode`, started at the scenario's `start_s` and warmed up, then run to the end of the plan; `check` sees the
-/// network every `check_every_s` of the measured part.
+/// The network of `plan` in `mode`, started at the scenario's `start_s` and warmed up, then run
+/// to the end of the plan; `check` sees the network every `check_every_s` of the measured part.
 pub fn run(
     plan: &ContactPlan,
     scenario: &Scenario,

@@ -63,9 +63,10 @@ struct Pending {
     change: usize,
 }
 
-/// Per link of a contact plan, per change, the instant to announce it for (seconds into the plan), and how many
-/// changes could not be kept `gap_s` from the previous one and `router_gap_s` from their ends'
-/// other originations within their window (those are announced at once, or at their window's end).
+/// Per link of a contact plan, per change, the instant to announce it for (seconds into the
+/// plan), and how many changes could not be kept `gap_s` from the previous one and
+/// `router_gap_s` from their ends' other originations within their window (those are announced
+/// at once, or at their window's end).
 pub fn announce_at(links: &[PlanLink], s: Spread) -> (Vec<Vec<f64>>, usize) {
     // A loss's window stays after the link's previous change, however late that was announced.
     let mut events: Vec<Pending> = Vec::new();
