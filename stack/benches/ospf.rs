@@ -134,7 +134,7 @@ fn spf(c: &mut Criterion) {
     let tree = Graph::build(&lsas).shortest_paths(root);
     let base = baseline(&adj, n - 1);
     for (i, d) in base.iter().enumerate() {
-        assert_eq!(tree.dist[&RouterId(i as u32 + 1)], *d);
+        assert_eq!(tree.distance(RouterId(i as u32 + 1)), Some(*d));
     }
     let mut group = c.benchmark_group("spf_192_routers");
     group.bench_function("graph_and_dijkstra", |b| {

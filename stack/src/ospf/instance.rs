@@ -25,7 +25,7 @@ use super::packet::lsa::{
     RouterLink, RouterLinkType, RouterLsa, INITIAL_SEQUENCE, MAX_AGE,
 };
 use super::packet::{self, auth, Hello, Options, Packet, PacketBody};
-use super::spf::Graph;
+use super::spf::{EdgeMetrics, Graph};
 use super::{OspfError, RouterId};
 use crate::net::ipv6::ALL_SPF_ROUTERS;
 use crate::net::{IfaceId, Route, RouteSource, RoutingTable};
@@ -103,8 +103,8 @@ pub struct Instance {
     transmit: VecDeque<OspfTransmit>,
     own: BTreeMap<DbKey, Own>,
     backoff: SpfBackoff,
-    /// The directed links of the last SPF run's graph, and that graph.
-    edges: BTreeMap<(RouterId, RouterId), u32>,
+    /// The directed links of the last SPF run's graph, and that graph (ordered FIB only).
+    edges: EdgeMetrics,
     graph: Graph,
     /// Routes computed but held back by ordered FIB installation, each set until its instant, in
     /// order: a planned change arriving while an earlier one is held gets its own turn, so the
@@ -131,7 +131,7 @@ impl Instance {
             transmit: VecDeque::new(),
             own: BTreeMap::new(),
             backoff: SpfBackoff::default(),
-            edges: BTreeMap::new(),
+            edges: EdgeMetrics::new(),
             graph: Graph::default(),
             held: VecDeque::new(),
             routes: Vec::new(),
@@ -634,8 +634,8 @@ impl Instance {
         let desired = self.desired();
         let stale: Vec<DbKey> = self
             .lsdb
-            .iter()
-            .filter(|((_, k), e)| k.adv_router == self.config.router_id && e.age(now) < MAX_AGE)
+            .of_router(self.config.router_id)
+            .filter(|(_, e)| e.age(now) < MAX_AGE)
             .map(|(k, _)| *k)
             .filter(|k| !desired.contains_key(k))
             .collect();
@@ -790,10 +790,16 @@ impl Instance {
                 });
             }
         }
-        let edges = graph.edge_metrics();
-        let at = self.install_at(&edges, &graph);
-        self.edges = edges;
-        self.graph = graph;
+        // The topology is kept only for ordered FIB installation.
+        let at = if self.config.ordered_fib {
+            let edges = graph.edge_metrics();
+            let at = self.install_at(&edges, &graph);
+            self.edges = edges;
+            self.graph = graph;
+            at
+        } else {
+            None
+        };
         match at {
             Some(at) if at > now => {
                 let full = self.held.len() == MAX_HELD;
@@ -815,15 +821,8 @@ impl Instance {
     /// one link's delay, whatever else they heard meanwhile), the LONG_SPF_DELAY hold (by then
     /// every router has run SPF, whatever its back-off state) plus our rank × the per-rank delay;
     /// the latest of these, and routes already held keep their turn. `None`: at once.
-    fn install_at(
-        &self,
-        edges: &BTreeMap<(RouterId, RouterId), u32>,
-        graph: &Graph,
-    ) -> Option<Instant> {
+    fn install_at(&self, edges: &EdgeMetrics, graph: &Graph) -> Option<Instant> {
         let held = self.held.back().map(|(at, _)| *at);
-        if !self.config.ordered_fib {
-            return None;
-        }
         // Unplanned (a failure): converge now (RFC 6976 §4).
         let changes = ofib::planned_changes(&self.edges, edges)?;
         let t = &self.config.timers;
@@ -846,10 +845,8 @@ impl Instance {
     /// When the newest Router-LSA of `router` was installed here.
     fn router_lsa_installed(&self, router: RouterId) -> Option<Instant> {
         self.lsdb
-            .iter()
-            .filter(|((scope, k), _)| {
-                scope.is_none() && k.ls_type == LsaType::ROUTER && k.adv_router == router
-            })
+            .of_router(router)
+            .filter(|((scope, k), _)| scope.is_none() && k.ls_type == LsaType::ROUTER)
             .map(|(_, e)| e.installed)
             .max()
     }

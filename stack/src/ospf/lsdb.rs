@@ -6,6 +6,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::ops::Bound::{Excluded, Included, Unbounded};
 
 use super::packet::lsa::{FloodScope, Lsa, LsaHeader, LsaKey, MAX_AGE};
+use super::RouterId;
 use crate::net::IfaceId;
 use crate::time::Instant;
 
@@ -73,6 +74,8 @@ pub struct Lsdb {
     by_max_age: BTreeMap<Instant, BTreeSet<DbKey>>,
     /// The entries installed at MaxAge (being flushed).
     installed_max_age: BTreeSet<DbKey>,
+    /// The entries by Advertising Router, so that a router's own LSAs are found without a walk.
+    by_router: BTreeMap<RouterId, BTreeSet<DbKey>>,
 }
 
 impl Lsdb {
@@ -108,6 +111,10 @@ impl Lsdb {
                 self.installed_max_age.insert(key);
             }
         }
+        self.by_router
+            .entry(key.1.adv_router)
+            .or_default()
+            .insert(key);
         self.entries.insert(key, entry);
         changed
     }
@@ -115,6 +122,12 @@ impl Lsdb {
     /// Removes an entry.
     pub fn remove(&mut self, key: &DbKey) -> Option<Entry> {
         self.unindex(key);
+        if let Some(keys) = self.by_router.get_mut(&key.1.adv_router) {
+            keys.remove(key);
+            if keys.is_empty() {
+                self.by_router.remove(&key.1.adv_router);
+            }
+        }
         self.entries.remove(key)
     }
 
@@ -156,6 +169,15 @@ impl Lsdb {
     /// Every entry.
     pub fn iter(&self) -> impl Iterator<Item = (&DbKey, &Entry)> {
         self.entries.iter()
+    }
+
+    /// The entries advertised by `router`, in database order.
+    pub fn of_router(&self, router: RouterId) -> impl Iterator<Item = (&DbKey, &Entry)> + '_ {
+        self.by_router
+            .get(&router)
+            .into_iter()
+            .flatten()
+            .filter_map(|k| Some((k, self.entries.get(k)?)))
     }
 
     /// Number of LSAs.

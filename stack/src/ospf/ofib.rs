@@ -11,8 +11,6 @@
 //! on the new topology. Equal-cost alternatives are all followed (the height of a DAG, not of one
 //! tree), so the order holds whichever tie each router picks.
 
-use std::collections::BTreeMap;
-
 use super::instance::MAX_LINK_METRIC;
 use super::spf::{Graph, UNREACHABLE};
 use super::RouterId;
@@ -35,16 +33,13 @@ pub struct LinkChange {
     pub directions: Vec<(RouterId, RouterId)>,
 }
 
-/// The planned changes between two topologies (`Graph::edge_metrics`), one per link, when each
-/// link's change is all bad news or all good news. The loss of a link still at its normal cost is
-/// an unplanned failure: `None`, routes go in at once (RFC 6976 §4: oFIB is for non-urgent
-/// changes). Several links may change in one SPF run when planned changes elsewhere fall within
-/// one SPF back-off delay; another router may see them in separate runs, so each is ordered on
-/// its own and the routes wait for the latest (RFC 6976 covers a single change; docs/ospf.md).
-pub fn planned_changes(
-    old: &BTreeMap<(RouterId, RouterId), u32>,
-    new: &BTreeMap<(RouterId, RouterId), u32>,
-) -> Option<Vec<LinkChange>> {
+/// The planned changes between two topologies (`Graph::edge_metrics`, ascending by link), one per
+/// link, when each link's change is all bad news or all good news. The loss of a link still at its
+/// normal cost is an unplanned failure: `None`, routes go in at once (RFC 6976 §4: oFIB is for
+/// non-urgent changes). Several links may change in one SPF run when planned changes elsewhere fall
+/// within one SPF back-off delay; another router may see them in separate runs, so each is ordered
+/// on its own and the routes wait for the latest (RFC 6976 covers a single change; docs/ospf.md).
+pub fn planned_changes(old: &[(Link, u32)], new: &[(Link, u32)]) -> Option<Vec<LinkChange>> {
     let mut changes: Vec<LinkChange> = Vec::new();
     let mut note = |(a, b): (RouterId, RouterId), news: News| {
         let same = |c: &&mut LinkChange| {
@@ -62,24 +57,38 @@ pub fn planned_changes(
         }
         true
     };
-    for (&key, &was) in old {
-        let ok = match new.get(&key) {
+    let mut at = 0;
+    for &(key, was) in old {
+        let ok = match seek(new, &mut at, key) {
             None if was == u32::from(MAX_LINK_METRIC) => note(key, News::Bad),
             None => return None,
-            Some(&now) if now > was => note(key, News::Bad),
-            Some(&now) if now < was => note(key, News::Good),
+            Some(now) if now > was => note(key, News::Bad),
+            Some(now) if now < was => note(key, News::Good),
             Some(_) => true,
         };
         if !ok {
             return None;
         }
     }
-    for &key in new.keys().filter(|k| !old.contains_key(k)) {
-        if !note(key, News::Good) {
+    let mut at = 0;
+    for &(key, _) in new {
+        if seek(old, &mut at, key).is_none() && !note(key, News::Good) {
             return None;
         }
     }
     Some(changes)
+}
+
+/// A directed link (from, to).
+type Link = (RouterId, RouterId);
+
+/// The metric of `key` in `list` (ascending by link), searching on from `at`; successive keys must
+/// ascend, so that a whole list is walked once.
+fn seek(list: &[(Link, u32)], at: &mut usize, key: Link) -> Option<u32> {
+    while list.get(*at).is_some_and(|(k, _)| *k < key) {
+        *at += 1;
+    }
+    list.get(*at).filter(|(k, _)| *k == key).map(|(_, m)| *m)
 }
 
 /// Our rank for `change` on `graph` (the old topology for bad news, the new for good news), or
@@ -134,6 +143,8 @@ pub fn rank(graph: &Graph, change: &LinkChange, me: RouterId) -> Option<u32> {
 
 #[cfg(test)]
 mod tests {
+    use std::collections::BTreeMap;
+
     use super::*;
     use crate::ospf::packet::lsa::{
         Lsa, LsaBody, LsaHeader, LsaType, RouterFlags, RouterLink, RouterLinkType, RouterLsa,

@@ -5,17 +5,23 @@
 //! Only point-to-point links are graph edges: the instance runs no broadcast networks, so Network-LSAs
 //! (transit vertices) are decoded but not used. Equal-cost paths are not kept: the first found wins
 //! (vertices are ordered by Router ID, so the choice is deterministic).
+//!
+//! Routers are indexed by their place among the ascending Router IDs and links are kept in one flat
+//! array (compressed adjacency), so a run allocates a handful of vectors whatever the area's size.
 
 use std::cmp::Reverse;
-use std::collections::{BTreeMap, BinaryHeap, HashMap};
+use std::collections::BinaryHeap;
 
-use super::packet::lsa::{Lsa, LsaBody, LsaType, RouterLinkType};
+use super::packet::lsa::{Lsa, LsaBody, LsaType, RouterLinkType, RouterLsa};
 use super::packet::PrefixOptions;
 use super::RouterId;
 use crate::net::Prefix;
 
 /// Distance of an unreachable vertex.
 pub const UNREACHABLE: u32 = u32::MAX;
+
+/// Every directed two-way link as ((from, to), its lowest metric), ascending by (from, to).
+pub type EdgeMetrics = Vec<((RouterId, RouterId), u32)>;
 
 #[derive(Debug, Clone, Copy)]
 struct Edge {
@@ -27,64 +33,91 @@ struct Edge {
 /// The area graph: routers and the two-way point-to-point links between them.
 #[derive(Debug, Clone, Default)]
 pub struct Graph {
+    /// Router IDs, ascending: a router's index is its place here.
     ids: Vec<RouterId>,
-    index: HashMap<RouterId, usize>,
-    adj: Vec<Vec<Edge>>,
+    /// Router `u`'s links are `edges[start[u]..start[u + 1]]`.
+    start: Vec<usize>,
+    edges: Vec<Edge>,
 }
 
 impl Graph {
     /// The graph described by the Router-LSAs among `lsas` (other types and MaxAge instances are for
     /// the caller to leave out or not; non-Router-LSAs are skipped here).
     pub fn build<'a>(lsas: impl IntoIterator<Item = &'a Lsa>) -> Self {
-        let mut routers: Vec<&Lsa> = lsas
+        let mut routers: Vec<(&Lsa, &RouterLsa)> = lsas
             .into_iter()
-            .filter(|l| matches!(l.body, LsaBody::Router(_)))
+            .filter_map(|l| match &l.body {
+                LsaBody::Router(body) => Some((l, body)),
+                _ => None,
+            })
             .collect();
         // RFC 5340 §4.4.3.2: a router may split its links over several Router-LSAs; they are merged.
-        routers.sort_by_key(|l| (l.header.adv_router, l.header.id));
-        let mut graph = Graph::default();
-        for lsa in &routers {
-            graph.vertex(lsa.header.adv_router);
-        }
-        for lsa in &routers {
-            let LsaBody::Router(body) = &lsa.body else {
+        routers.sort_by_key(|(l, _)| (l.header.adv_router, l.header.id));
+        let mut ids: Vec<RouterId> = routers.iter().map(|(l, _)| l.header.adv_router).collect();
+        ids.dedup();
+        let mut start = Vec::with_capacity(ids.len() + 1);
+        let mut edges = Vec::new();
+        for (lsa, body) in &routers {
+            let Ok(from) = ids.binary_search(&lsa.header.adv_router) else {
                 continue;
             };
-            let from = graph.index[&lsa.header.adv_router];
+            // The LSAs come by router, so each router's links are contiguous.
+            while start.len() <= from {
+                start.push(edges.len());
+            }
             for link in &body.links {
                 if link.kind != RouterLinkType::POINT_TO_POINT {
                     continue;
                 }
-                let Some(&to) = graph.index.get(&link.neighbor_router_id) else {
+                let Ok(to) = ids.binary_search(&link.neighbor_router_id) else {
                     continue;
                 };
-                graph.adj[from].push(Edge {
+                edges.push(Edge {
                     to,
                     metric: u32::from(link.metric),
                     interface_id: link.interface_id,
                 });
             }
         }
-        // RFC 2328 §16.1 (2)(b): a link counts only if the far end links back.
-        let back: Vec<Vec<usize>> = graph
-            .adj
-            .iter()
-            .map(|edges| edges.iter().map(|e| e.to).collect())
-            .collect();
-        for (from, edges) in graph.adj.iter_mut().enumerate() {
-            edges.retain(|e| back[e.to].contains(&from));
-        }
+        start.resize(ids.len() + 1, edges.len());
+        let mut graph = Graph { ids, start, edges };
+        graph.keep_two_way();
         graph
     }
 
-    fn vertex(&mut self, id: RouterId) -> usize {
-        if let Some(&at) = self.index.get(&id) {
-            return at;
+    /// RFC 2328 §16.1 (2)(b): a link counts only if the far end links back.
+    fn keep_two_way(&mut self) {
+        let graph = &*self;
+        let keep: Vec<bool> = (0..graph.ids.len())
+            .flat_map(|u| {
+                graph
+                    .links(u)
+                    .iter()
+                    .map(move |e| graph.links(e.to).iter().any(|back| back.to == u))
+            })
+            .collect();
+        let mut kept = 0;
+        for u in 0..self.ids.len() {
+            let (from, to) = (self.start[u], self.start[u + 1]);
+            self.start[u] = kept;
+            for i in from..to {
+                if keep[i] {
+                    self.edges[kept] = self.edges[i];
+                    kept += 1;
+                }
+            }
         }
-        self.ids.push(id);
-        self.adj.push(Vec::new());
-        self.index.insert(id, self.ids.len() - 1);
-        self.ids.len() - 1
+        if let Some(end) = self.start.last_mut() {
+            *end = kept;
+        }
+        self.edges.truncate(kept);
+    }
+
+    fn links(&self, u: usize) -> &[Edge] {
+        self.start
+            .get(u..u + 2)
+            .and_then(|s| self.edges.get(s[0]..s[1]))
+            .unwrap_or(&[])
     }
 
     /// Number of routers.
@@ -99,24 +132,24 @@ impl Graph {
 
     /// The index of router `id`.
     pub(crate) fn position(&self, id: RouterId) -> Option<usize> {
-        self.index.get(&id).copied()
+        self.ids.binary_search(&id).ok()
     }
 
     /// The links leaving router `u` (by index) with their metrics.
     pub(crate) fn out_edges(&self, u: usize) -> impl Iterator<Item = (usize, u32)> + '_ {
-        self.adj[u].iter().map(|e| (e.to, e.metric))
+        self.links(u).iter().map(|e| (e.to, e.metric))
     }
 
-    /// Every directed two-way link, (from, to) → its lowest metric.
-    pub fn edge_metrics(&self) -> BTreeMap<(RouterId, RouterId), u32> {
-        let mut out = BTreeMap::new();
-        for (from, edges) in self.adj.iter().enumerate() {
-            for e in edges {
-                out.entry((self.ids[from], self.ids[e.to]))
-                    .and_modify(|m: &mut u32| *m = (*m).min(e.metric))
-                    .or_insert(e.metric);
-            }
+    /// Every directed two-way link with its lowest metric.
+    pub fn edge_metrics(&self) -> EdgeMetrics {
+        let mut out = Vec::with_capacity(self.edges.len());
+        for (u, &from) in self.ids.iter().enumerate() {
+            let first = out.len();
+            out.extend(self.links(u).iter().map(|e| ((from, self.ids[e.to]), e.metric)));
+            out[first..].sort_unstable();
         }
+        // Sorted by (link, metric): the first of each link has its lowest metric.
+        out.dedup_by_key(|(link, _)| *link);
         out
     }
 
@@ -124,13 +157,10 @@ impl Graph {
     /// (the reverse shortest-path tree of RFC 6976 §5.1).
     pub(crate) fn distances_to(&self, root: usize) -> Vec<u32> {
         let n = self.ids.len();
-        let mut incoming: Vec<Vec<(usize, u32)>> = vec![Vec::new(); n];
-        for (from, edges) in self.adj.iter().enumerate() {
-            for e in edges {
-                incoming[e.to].push((from, e.metric));
-            }
-        }
         let mut dist = vec![UNREACHABLE; n];
+        if root >= n {
+            return dist;
+        }
         let mut heap = BinaryHeap::with_capacity(n);
         dist[root] = 0;
         heap.push(Reverse((0u32, root)));
@@ -138,11 +168,14 @@ impl Graph {
             if d > dist[v] {
                 continue;
             }
-            for &(u, metric) in &incoming[v] {
-                let nd = d.saturating_add(metric);
-                if nd < dist[u] {
-                    dist[u] = nd;
-                    heap.push(Reverse((nd, u)));
+            // Links are two-way: the links into v come from v's neighbours.
+            for u in self.links(v).iter().map(|e| e.to) {
+                for back in self.links(u).iter().filter(|b| b.to == v) {
+                    let nd = d.saturating_add(back.metric);
+                    if nd < dist[u] {
+                        dist[u] = nd;
+                        heap.push(Reverse((nd, u)));
+                    }
                 }
             }
         }
@@ -152,12 +185,8 @@ impl Graph {
     /// Dijkstra from `root` (RFC 2328 §16.1).
     pub fn shortest_paths(&self, root: RouterId) -> Tree {
         let n = self.ids.len();
-        let mut tree = Tree {
-            dist: BTreeMap::new(),
-            first_hop: BTreeMap::new(),
-        };
-        let Some(&start) = self.index.get(&root) else {
-            return tree;
+        let Some(start) = self.position(root) else {
+            return Tree::default();
         };
         let mut dist = vec![UNREACHABLE; n];
         let mut hop: Vec<Option<FirstHop>> = vec![None; n];
@@ -170,7 +199,7 @@ impl Graph {
                 continue;
             }
             done[u] = true;
-            for e in &self.adj[u] {
+            for e in self.links(u) {
                 let nd = d.saturating_add(e.metric);
                 if nd < dist[e.to] {
                     dist[e.to] = nd;
@@ -186,15 +215,11 @@ impl Graph {
                 }
             }
         }
-        for (i, id) in self.ids.iter().enumerate() {
-            if dist[i] != UNREACHABLE {
-                tree.dist.insert(*id, dist[i]);
-                if let Some(h) = hop[i] {
-                    tree.first_hop.insert(*id, h);
-                }
-            }
+        Tree {
+            ids: self.ids.clone(),
+            dist,
+            hop,
         }
-        tree
     }
 }
 
@@ -208,12 +233,13 @@ pub struct FirstHop {
 }
 
 /// The shortest-path tree.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct Tree {
-    /// Distance to every reachable router (the root included, at 0).
-    pub dist: BTreeMap<RouterId, u32>,
-    /// First hop towards every reachable router but the root.
-    pub first_hop: BTreeMap<RouterId, FirstHop>,
+    /// The graph's Router IDs, ascending.
+    ids: Vec<RouterId>,
+    /// By router index: the distance ([`UNREACHABLE`] if none) and the first hop.
+    dist: Vec<u32>,
+    hop: Vec<Option<FirstHop>>,
 }
 
 /// A prefix reachable through the tree.
@@ -230,11 +256,26 @@ pub struct PrefixRoute {
 }
 
 impl Tree {
+    fn reached(&self, router: RouterId) -> Option<usize> {
+        let at = self.ids.binary_search(&router).ok()?;
+        (self.dist[at] != UNREACHABLE).then_some(at)
+    }
+
+    /// The distance to `router` (0 for the root), `None` when it is unreachable.
+    pub fn distance(&self, router: RouterId) -> Option<u32> {
+        self.reached(router).map(|at| self.dist[at])
+    }
+
+    /// The first hop towards `router` (`None` for the root and unreachable routers).
+    pub fn first_hop(&self, router: RouterId) -> Option<FirstHop> {
+        self.reached(router).and_then(|at| self.hop[at])
+    }
+
     /// The best route to each prefix advertised in the Intra-Area-Prefix-LSAs among `lsas` that
     /// reference a reachable router's Router-LSA (RFC 5340 §4.8.3); NU prefixes are skipped
-    /// (§A.4.1.1). Ties go to the lower advertising Router ID.
+    /// (§A.4.1.1). Ties go to the lower advertising Router ID. Ascending by prefix.
     pub fn prefix_routes<'a>(&self, lsas: impl IntoIterator<Item = &'a Lsa>) -> Vec<PrefixRoute> {
-        let mut best: BTreeMap<Prefix, PrefixRoute> = BTreeMap::new();
+        let mut routes: Vec<PrefixRoute> = Vec::new();
         for lsa in lsas {
             let LsaBody::IntraAreaPrefix(body) = &lsa.body else {
                 continue;
@@ -245,28 +286,26 @@ impl Tree {
                 continue;
             }
             let router = lsa.header.adv_router;
-            let Some(&d) = self.dist.get(&router) else {
+            let Some(at) = self.reached(router) else {
                 continue;
             };
-            for p in &body.prefixes {
-                if p.options.has(PrefixOptions::NU) {
-                    continue;
-                }
-                let route = PrefixRoute {
-                    prefix: p.prefix,
-                    metric: d.saturating_add(u32::from(p.value)),
-                    router,
-                    first_hop: self.first_hop.get(&router).copied(),
-                };
-                best.entry(p.prefix)
-                    .and_modify(|r| {
-                        if (route.metric, route.router) < (r.metric, r.router) {
-                            *r = route;
-                        }
-                    })
-                    .or_insert(route);
-            }
+            let (d, first_hop) = (self.dist[at], self.hop[at]);
+            routes.extend(
+                body.prefixes
+                    .iter()
+                    .filter(|p| !p.options.has(PrefixOptions::NU))
+                    .map(|p| PrefixRoute {
+                        prefix: p.prefix,
+                        metric: d.saturating_add(u32::from(p.value)),
+                        router,
+                        first_hop,
+                    }),
+            );
         }
-        best.into_values().collect()
+        // Best first within each prefix; the sort is stable, so of equals (the same router, hence
+        // the same route) the first seen stays.
+        routes.sort_by_key(|r| (r.prefix, r.metric, r.router));
+        routes.dedup_by_key(|r| r.prefix);
+        routes
     }
 }
