@@ -760,16 +760,10 @@ impl Instance {
 
     fn run_spf(&mut self, now: Instant) {
         self.stats.spf_runs += 1;
-        let live: Vec<&Lsa> = self
-            .lsdb
-            .iter()
-            .filter(|((scope, _), e)| scope.is_none() && e.age(now) < MAX_AGE)
-            .map(|(_, e)| &e.lsa)
-            .collect();
-        let graph = Graph::build(live.iter().copied());
+        let graph = Graph::from_links(self.lsdb.live_links(now));
         let tree = graph.shortest_paths(self.config.router_id);
         let mut routes = Vec::new();
-        for r in tree.prefix_routes(live.iter().copied()) {
+        for r in tree.routes(self.lsdb.live_prefixes(now)) {
             let Some(hop) = r.first_hop else {
                 continue; // our own prefixes
             };

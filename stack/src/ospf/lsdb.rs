@@ -1,11 +1,13 @@
 //! The link-state database (RFC 2328 §12, §14): every LSA of the area (and of AS scope) plus the
 //! link-scope LSAs of each interface, with the octets as received for flooding unchanged, the ages
-//! derived from `now`, and which instances are being flushed.
+//! derived from `now`, and which instances are being flushed. The links and prefixes SPF reads are
+//! also kept decoded in compact arrays, so that a run does not walk the database.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::ops::Bound::{Excluded, Included, Unbounded};
 
-use super::packet::lsa::{FloodScope, Lsa, LsaHeader, LsaKey, MAX_AGE};
+use super::packet::lsa::{FloodScope, Lsa, LsaHeader, LsaKey, LsaType, MAX_AGE};
+use super::spf::{AdvertisedLink, AdvertisedPrefix};
 use super::RouterId;
 use crate::net::IfaceId;
 use crate::time::Instant;
@@ -66,6 +68,29 @@ pub fn db_key(iface: IfaceId, key: &LsaKey, known: bool) -> DbKey {
     (link.then_some(iface), *key)
 }
 
+/// Records of the area's LSAs of one type, each with its LSA's key and the instant that LSA
+/// reaches MaxAge (`None`: installed at MaxAge), by Advertising Router and Link State ID.
+type Records<T> = Vec<(LsaKey, Option<Instant>, T)>;
+
+/// Replaces the records of `key` in `list` with `new`.
+fn replace<T>(
+    list: &mut Records<T>,
+    key: &LsaKey,
+    new: impl Iterator<Item = T>,
+    until: Option<Instant>,
+) {
+    list.retain(|(k, _, _)| k != key);
+    let at = list.partition_point(|(k, _, _)| (k.adv_router, k.id) < (key.adv_router, key.id));
+    list.splice(at..at, new.map(|r| (*key, until, r)));
+}
+
+/// The records live at `now` (age below MaxAge, as [`Entry::age`] counts).
+fn live<T: Copy>(list: &Records<T>, now: Instant) -> impl Iterator<Item = T> + '_ {
+    list.iter()
+        .filter(move |(_, until, _)| until.is_some_and(|t| now < t))
+        .map(|(_, _, r)| *r)
+}
+
 /// The database.
 #[derive(Debug, Clone, Default)]
 pub struct Lsdb {
@@ -76,6 +101,9 @@ pub struct Lsdb {
     installed_max_age: BTreeSet<DbKey>,
     /// The entries by Advertising Router, so that a router's own LSAs are found without a walk.
     by_router: BTreeMap<RouterId, BTreeSet<DbKey>>,
+    /// The Router-LSAs' links and the Intra-Area-Prefix-LSAs' prefixes.
+    links: Records<AdvertisedLink>,
+    prefixes: Records<AdvertisedPrefix>,
 }
 
 impl Lsdb {
@@ -115,6 +143,7 @@ impl Lsdb {
             .entry(key.1.adv_router)
             .or_default()
             .insert(key);
+        self.index_area(&key, Some(&entry));
         self.entries.insert(key, entry);
         changed
     }
@@ -128,7 +157,34 @@ impl Lsdb {
                 self.by_router.remove(&key.1.adv_router);
             }
         }
+        self.index_area(key, None);
         self.entries.remove(key)
+    }
+
+    /// Files the links or prefixes of the area LSA at `key` (none when it is removed).
+    fn index_area(&mut self, key: &DbKey, entry: Option<&Entry>) {
+        let (None, k) = key else {
+            return;
+        };
+        let until = entry.and_then(Entry::max_age_at);
+        let lsa = entry.map(|e| &e.lsa);
+        if k.ls_type == LsaType::ROUTER {
+            let new = lsa.into_iter().flat_map(AdvertisedLink::of);
+            replace(&mut self.links, k, new, until);
+        } else if k.ls_type == LsaType::INTRA_AREA_PREFIX {
+            let new = lsa.into_iter().flat_map(AdvertisedPrefix::of);
+            replace(&mut self.prefixes, k, new, until);
+        }
+    }
+
+    /// The links of the Router-LSAs live at `now`, as [`super::spf::Graph::from_links`] takes them.
+    pub fn live_links(&self, now: Instant) -> impl Iterator<Item = AdvertisedLink> + '_ {
+        live(&self.links, now)
+    }
+
+    /// The prefixes of the Intra-Area-Prefix-LSAs live at `now`.
+    pub fn live_prefixes(&self, now: Instant) -> impl Iterator<Item = AdvertisedPrefix> + '_ {
+        live(&self.prefixes, now)
     }
 
     fn unindex(&mut self, key: &DbKey) {

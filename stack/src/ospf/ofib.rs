@@ -96,6 +96,10 @@ fn seek(list: &[(Link, u32)], at: &mut usize, key: Link) -> Option<u32> {
 /// need to wait).
 pub fn rank(graph: &Graph, change: &LinkChange, me: RouterId) -> Option<u32> {
     let me = graph.position(me)?;
+    let from_me = graph.distances_from(me);
+    // A router uses a → b when it has a shortest path to b through it.
+    let uses =
+        |to_a: u32, ab: u32, to_b: u32| to_a != UNREACHABLE && to_a.saturating_add(ab) == to_b;
     change.directions.iter().find_map(|&(a, b)| {
         let (a, b) = (graph.position(a)?, graph.position(b)?);
         let ab = graph
@@ -103,15 +107,15 @@ pub fn rank(graph: &Graph, change: &LinkChange, me: RouterId) -> Option<u32> {
             .filter(|&(to, _)| to == b)
             .map(|(_, m)| m)
             .min()?;
-        let to_a = graph.distances_to(a);
-        let to_b = graph.distances_to(b);
-        // Routers with a shortest path to b through a → b (the link's users).
-        let users: Vec<bool> = (0..to_a.len())
-            .map(|r| to_a[r] != UNREACHABLE && to_a[r].saturating_add(ab) == to_b[r])
-            .collect();
-        if !users[me] {
+        // Our own distances decide whether we are a user, before anyone else's are computed.
+        if !uses(from_me[a], ab, from_me[b]) {
             return None;
         }
+        let to_a = graph.distances_to(a);
+        let to_b = graph.distances_to(b);
+        let users: Vec<bool> = (0..to_a.len())
+            .map(|r| uses(to_a[r], ab, to_b[r]))
+            .collect();
         let mut order: Vec<usize> = (0..users.len()).filter(|&r| users[r]).collect();
         order.sort_by_key(|&r| to_a[r]);
         // The next hops of r towards a that are users too: r's parents in the reverse DAG.

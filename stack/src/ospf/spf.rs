@@ -12,13 +12,81 @@
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
-use super::packet::lsa::{Lsa, LsaBody, LsaType, RouterLinkType, RouterLsa};
+use super::packet::lsa::{Lsa, LsaBody, LsaType, RouterLinkType};
 use super::packet::PrefixOptions;
 use super::RouterId;
 use crate::net::Prefix;
 
 /// Distance of an unreachable vertex.
 pub const UNREACHABLE: u32 = u32::MAX;
+
+/// What a Router-LSA says for the graph: that its router exists (`link: None`) and each of its
+/// point-to-point links (neighbour, metric, our Interface ID).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct AdvertisedLink {
+    /// The Advertising Router.
+    pub router: RouterId,
+    /// A link of it, or `None` for the router itself.
+    pub link: Option<(RouterId, u16, u32)>,
+}
+
+impl AdvertisedLink {
+    /// The router of a Router-LSA, then its point-to-point links (nothing for other LSAs).
+    pub fn of(lsa: &Lsa) -> impl Iterator<Item = Self> + '_ {
+        let router = lsa.header.adv_router;
+        let links = match &lsa.body {
+            LsaBody::Router(body) => Some(body.links.iter()),
+            _ => None,
+        };
+        let own = links.is_some().then_some(Self { router, link: None });
+        own.into_iter().chain(
+            links
+                .into_iter()
+                .flatten()
+                .filter(|l| l.kind == RouterLinkType::POINT_TO_POINT)
+                .map(move |l| Self {
+                    router,
+                    link: Some((l.neighbor_router_id, l.metric, l.interface_id)),
+                }),
+        )
+    }
+}
+
+/// A prefix as an Intra-Area-Prefix-LSA referencing its router's Router-LSA advertises it, NU
+/// prefixes left out (RFC 5340 §4.8.3, §A.4.1.1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct AdvertisedPrefix {
+    /// The Advertising Router.
+    pub router: RouterId,
+    /// The prefix.
+    pub prefix: Prefix,
+    /// Its metric.
+    pub metric: u16,
+}
+
+impl AdvertisedPrefix {
+    /// The prefixes of an Intra-Area-Prefix-LSA that references a Router-LSA (nothing for others).
+    pub fn of(lsa: &Lsa) -> impl Iterator<Item = Self> + '_ {
+        let router = lsa.header.adv_router;
+        let prefixes = match &lsa.body {
+            LsaBody::IntraAreaPrefix(body)
+                if body.referenced_type == LsaType::ROUTER && body.referenced_router == router =>
+            {
+                Some(body.prefixes.iter())
+            }
+            _ => None,
+        };
+        prefixes
+            .into_iter()
+            .flatten()
+            .filter(|p| !p.options.has(PrefixOptions::NU))
+            .map(move |p| Self {
+                router,
+                prefix: p.prefix,
+                metric: p.value,
+            })
+    }
+}
 
 /// Every directed two-way link as ((from, to), its lowest metric), ascending by (from, to).
 pub type EdgeMetrics = Vec<((RouterId, RouterId), u32)>;
@@ -44,40 +112,39 @@ impl Graph {
     /// The graph described by the Router-LSAs among `lsas` (other types and MaxAge instances are for
     /// the caller to leave out or not; non-Router-LSAs are skipped here).
     pub fn build<'a>(lsas: impl IntoIterator<Item = &'a Lsa>) -> Self {
-        let mut routers: Vec<(&Lsa, &RouterLsa)> = lsas
+        let mut routers: Vec<&Lsa> = lsas
             .into_iter()
-            .filter_map(|l| match &l.body {
-                LsaBody::Router(body) => Some((l, body)),
-                _ => None,
-            })
+            .filter(|l| matches!(l.body, LsaBody::Router(_)))
             .collect();
+        routers.sort_by_key(|l| (l.header.adv_router, l.header.id));
+        Self::from_links(routers.into_iter().flat_map(AdvertisedLink::of))
+    }
+
+    /// The graph of `links`, grouped by router in ascending Router ID (each router's Router-LSAs
+    /// by ascending Link State ID, as [`AdvertisedLink::of`] gives them).
+    pub fn from_links(links: impl IntoIterator<Item = AdvertisedLink>) -> Self {
         // RFC 5340 §4.4.3.2: a router may split its links over several Router-LSAs; they are merged.
-        routers.sort_by_key(|(l, _)| (l.header.adv_router, l.header.id));
-        let mut ids: Vec<RouterId> = routers.iter().map(|(l, _)| l.header.adv_router).collect();
+        let links: Vec<AdvertisedLink> = links.into_iter().collect();
+        let mut ids: Vec<RouterId> = links.iter().map(|l| l.router).collect();
         ids.dedup();
         let mut start = Vec::with_capacity(ids.len() + 1);
         let mut edges = Vec::new();
-        for (lsa, body) in &routers {
-            let Ok(from) = ids.binary_search(&lsa.header.adv_router) else {
+        for l in &links {
+            let Some((neighbor, metric, interface_id)) = l.link else {
                 continue;
             };
-            // The LSAs come by router, so each router's links are contiguous.
+            let (Ok(from), Ok(to)) = (ids.binary_search(&l.router), ids.binary_search(&neighbor))
+            else {
+                continue;
+            };
             while start.len() <= from {
                 start.push(edges.len());
             }
-            for link in &body.links {
-                if link.kind != RouterLinkType::POINT_TO_POINT {
-                    continue;
-                }
-                let Ok(to) = ids.binary_search(&link.neighbor_router_id) else {
-                    continue;
-                };
-                edges.push(Edge {
-                    to,
-                    metric: u32::from(link.metric),
-                    interface_id: link.interface_id,
-                });
-            }
+            edges.push(Edge {
+                to,
+                metric: u32::from(metric),
+                interface_id,
+            });
         }
         start.resize(ids.len() + 1, edges.len());
         let mut graph = Graph { ids, start, edges };
@@ -145,7 +212,11 @@ impl Graph {
         let mut out = Vec::with_capacity(self.edges.len());
         for (u, &from) in self.ids.iter().enumerate() {
             let first = out.len();
-            out.extend(self.links(u).iter().map(|e| ((from, self.ids[e.to]), e.metric)));
+            out.extend(
+                self.links(u)
+                    .iter()
+                    .map(|e| ((from, self.ids[e.to]), e.metric)),
+            );
             out[first..].sort_unstable();
         }
         // Sorted by (link, metric): the first of each link has its lowest metric.
@@ -156,6 +227,15 @@ impl Graph {
     /// The distance from every router (by index) to `root`: Dijkstra over the reversed links
     /// (the reverse shortest-path tree of RFC 6976 §5.1).
     pub(crate) fn distances_to(&self, root: usize) -> Vec<u32> {
+        self.distances(root, true)
+    }
+
+    /// The distance from `root` to every router (by index).
+    pub(crate) fn distances_from(&self, root: usize) -> Vec<u32> {
+        self.distances(root, false)
+    }
+
+    fn distances(&self, root: usize, reversed: bool) -> Vec<u32> {
         let n = self.ids.len();
         let mut dist = vec![UNREACHABLE; n];
         if root >= n {
@@ -168,14 +248,23 @@ impl Graph {
             if d > dist[v] {
                 continue;
             }
-            // Links are two-way: the links into v come from v's neighbours.
-            for u in self.links(v).iter().map(|e| e.to) {
-                for back in self.links(u).iter().filter(|b| b.to == v) {
-                    let nd = d.saturating_add(back.metric);
+            for e in self.links(v) {
+                let u = e.to;
+                // Links are two-way: the links into v come back from v's neighbours.
+                let mut relax = |metric: u32| {
+                    let nd = d.saturating_add(metric);
                     if nd < dist[u] {
                         dist[u] = nd;
                         heap.push(Reverse((nd, u)));
                     }
+                };
+                if reversed {
+                    self.links(u)
+                        .iter()
+                        .filter(|back| back.to == v)
+                        .for_each(|back| relax(back.metric));
+                } else {
+                    relax(e.metric);
                 }
             }
         }
@@ -275,33 +364,24 @@ impl Tree {
     /// reference a reachable router's Router-LSA (RFC 5340 §4.8.3); NU prefixes are skipped
     /// (§A.4.1.1). Ties go to the lower advertising Router ID. Ascending by prefix.
     pub fn prefix_routes<'a>(&self, lsas: impl IntoIterator<Item = &'a Lsa>) -> Vec<PrefixRoute> {
-        let mut routes: Vec<PrefixRoute> = Vec::new();
-        for lsa in lsas {
-            let LsaBody::IntraAreaPrefix(body) = &lsa.body else {
-                continue;
-            };
-            if body.referenced_type != LsaType::ROUTER
-                || body.referenced_router != lsa.header.adv_router
-            {
-                continue;
-            }
-            let router = lsa.header.adv_router;
-            let Some(at) = self.reached(router) else {
-                continue;
-            };
-            let (d, first_hop) = (self.dist[at], self.hop[at]);
-            routes.extend(
-                body.prefixes
-                    .iter()
-                    .filter(|p| !p.options.has(PrefixOptions::NU))
-                    .map(|p| PrefixRoute {
-                        prefix: p.prefix,
-                        metric: d.saturating_add(u32::from(p.value)),
-                        router,
-                        first_hop,
-                    }),
-            );
-        }
+        self.routes(lsas.into_iter().flat_map(AdvertisedPrefix::of))
+    }
+
+    /// The best route to each of `prefixes` whose router is reachable, as
+    /// [`Tree::prefix_routes`].
+    pub fn routes(&self, prefixes: impl IntoIterator<Item = AdvertisedPrefix>) -> Vec<PrefixRoute> {
+        let mut routes: Vec<PrefixRoute> = prefixes
+            .into_iter()
+            .filter_map(|p| {
+                let at = self.reached(p.router)?;
+                Some(PrefixRoute {
+                    prefix: p.prefix,
+                    metric: self.dist[at].saturating_add(u32::from(p.metric)),
+                    router: p.router,
+                    first_hop: self.hop[at],
+                })
+            })
+            .collect();
         // Best first within each prefix; the sort is stable, so of equals (the same router, hence
         // the same route) the first seen stays.
         routes.sort_by_key(|r| (r.prefix, r.metric, r.router));
