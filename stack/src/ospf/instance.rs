@@ -25,7 +25,7 @@ use super::packet::lsa::{
     RouterLink, RouterLinkType, RouterLsa, INITIAL_SEQUENCE, MAX_AGE,
 };
 use super::packet::{self, auth, Hello, Options, Packet, PacketBody};
-use super::spf::{EdgeMetrics, Graph};
+use super::spf::{EdgeMetrics, Graph, Tree};
 use super::{OspfError, RouterId};
 use crate::net::ipv6::ALL_SPF_ROUTERS;
 use crate::net::{IfaceId, Route, RouteSource, RoutingTable};
@@ -103,9 +103,11 @@ pub struct Instance {
     transmit: VecDeque<OspfTransmit>,
     own: BTreeMap<DbKey, Own>,
     backoff: SpfBackoff,
-    /// The directed links of the last SPF run's graph, and that graph (ordered FIB only).
+    /// The directed links of the last SPF run's graph, that graph and our tree on it (ordered FIB
+    /// only).
     edges: EdgeMetrics,
     graph: Graph,
+    tree: Tree,
     /// Routes computed but held back by ordered FIB installation, each set until its instant, in
     /// order: a planned change arriving while an earlier one is held gets its own turn, so the
     /// earlier one's routes still go in at theirs (at most [`MAX_HELD`]).
@@ -133,6 +135,7 @@ impl Instance {
             backoff: SpfBackoff::default(),
             edges: EdgeMetrics::new(),
             graph: Graph::default(),
+            tree: Tree::default(),
             held: VecDeque::new(),
             routes: Vec::new(),
             routes_changed: false,
@@ -787,9 +790,10 @@ impl Instance {
         // The topology is kept only for ordered FIB installation.
         let at = if self.config.ordered_fib {
             let edges = graph.edge_metrics();
-            let at = self.install_at(&edges, &graph);
+            let at = self.install_at(&edges, &graph, &tree);
             self.edges = edges;
             self.graph = graph;
+            self.tree = tree;
             at
         } else {
             None
@@ -815,22 +819,22 @@ impl Instance {
     /// one link's delay, whatever else they heard meanwhile), the LONG_SPF_DELAY hold (by then
     /// every router has run SPF, whatever its back-off state) plus our rank × the per-rank delay;
     /// the latest of these, and routes already held keep their turn. `None`: at once.
-    fn install_at(&self, edges: &EdgeMetrics, graph: &Graph) -> Option<Instant> {
+    fn install_at(&self, edges: &EdgeMetrics, graph: &Graph, tree: &Tree) -> Option<Instant> {
         let held = self.held.back().map(|(at, _)| *at);
         // Unplanned (a failure): converge now (RFC 6976 §4).
         let changes = ofib::planned_changes(&self.edges, edges)?;
         let t = &self.config.timers;
         let wait = |change: &ofib::LinkChange| {
-            let on = match change.news {
-                News::Bad => &self.graph,
-                News::Good => graph,
+            let (on, from_us) = match change.news {
+                News::Bad => (&self.graph, &self.tree),
+                News::Good => (graph, tree),
             };
             let learnt = change
                 .directions
                 .iter()
                 .filter_map(|&(from, _)| self.router_lsa_installed(from))
                 .max()?;
-            ofib::rank(on, change, self.config.router_id)
+            ofib::rank(on, from_us, change, self.config.router_id)
                 .map(|r| learnt + t.long_spf_delay + t.ofib_rank_delay * r.min(t.ofib_max_rank))
         };
         changes.iter().filter_map(wait).max().max(held)

@@ -12,7 +12,7 @@
 //! tree), so the order holds whichever tie each router picks.
 
 use super::instance::MAX_LINK_METRIC;
-use super::spf::{Graph, UNREACHABLE};
+use super::spf::{Graph, Tree, UNREACHABLE};
 use super::RouterId;
 
 /// Which way a link changed.
@@ -91,24 +91,25 @@ fn seek(list: &[(Link, u32)], at: &mut usize, key: Link) -> Option<u32> {
     list.get(*at).filter(|(k, _)| *k == key).map(|(_, m)| *m)
 }
 
-/// Our rank for `change` on `graph` (the old topology for bad news, the new for good news), or
+/// Our rank for `change` on `graph` (the old topology for bad news, the new for good news; `tree`
+/// is our shortest-path tree on it), or
 /// `None` when none of our shortest paths crosses the changed link (our routes do not change: no
 /// need to wait).
-pub fn rank(graph: &Graph, change: &LinkChange, me: RouterId) -> Option<u32> {
+pub fn rank(graph: &Graph, tree: &Tree, change: &LinkChange, me: RouterId) -> Option<u32> {
     let me = graph.position(me)?;
-    let from_me = graph.distances_from(me);
     // A router uses a → b when it has a shortest path to b through it.
     let uses =
         |to_a: u32, ab: u32, to_b: u32| to_a != UNREACHABLE && to_a.saturating_add(ab) == to_b;
-    change.directions.iter().find_map(|&(a, b)| {
-        let (a, b) = (graph.position(a)?, graph.position(b)?);
+    change.directions.iter().find_map(|&(a_id, b_id)| {
+        let (a, b) = (graph.position(a_id)?, graph.position(b_id)?);
         let ab = graph
             .out_edges(a)
             .filter(|&(to, _)| to == b)
             .map(|(_, m)| m)
             .min()?;
-        // Our own distances decide whether we are a user, before anyone else's are computed.
-        if !uses(from_me[a], ab, from_me[b]) {
+        // Our own tree tells whether we are a user, before anyone else's distances are computed.
+        let from_me = |r| tree.distance(r).unwrap_or(UNREACHABLE);
+        if !uses(from_me(a_id), ab, from_me(b_id)) {
             return None;
         }
         let to_a = graph.distances_to(a);
@@ -216,7 +217,9 @@ mod tests {
         assert_eq!(change.news, News::Bad);
         assert_eq!(change.directions, vec![(RouterId(3), RouterId(4))]);
         // Users of 3 → 4: 3, 2, 1 (5 goes direct). 1 is farthest: first; 3 last.
-        let ranks: Vec<_> = (1..=5).map(|r| rank(&old, change, RouterId(r))).collect();
+        let ranks: Vec<_> = (1..=5)
+            .map(|r| rank(&old, &old.shortest_paths(RouterId(r)), change, RouterId(r)))
+            .collect();
         assert_eq!(ranks, vec![Some(0), Some(1), Some(2), None, None]);
     }
 
@@ -236,7 +239,9 @@ mod tests {
         };
         assert_eq!(change.news, News::Good);
         assert_eq!(change.directions.len(), 2);
-        let ranks: Vec<_> = (1..=5).map(|r| rank(&new, change, RouterId(r))).collect();
+        let ranks: Vec<_> = (1..=5)
+            .map(|r| rank(&new, &new.shortest_paths(RouterId(r)), change, RouterId(r)))
+            .collect();
         // 3 → 4 is used by 3, 2, 1 (3 first); 4 → 3 by 4, then 5.
         assert_eq!(ranks, vec![Some(2), Some(1), Some(0), Some(0), Some(1)]);
     }

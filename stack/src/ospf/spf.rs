@@ -227,15 +227,6 @@ impl Graph {
     /// The distance from every router (by index) to `root`: Dijkstra over the reversed links
     /// (the reverse shortest-path tree of RFC 6976 §5.1).
     pub(crate) fn distances_to(&self, root: usize) -> Vec<u32> {
-        self.distances(root, true)
-    }
-
-    /// The distance from `root` to every router (by index).
-    pub(crate) fn distances_from(&self, root: usize) -> Vec<u32> {
-        self.distances(root, false)
-    }
-
-    fn distances(&self, root: usize, reversed: bool) -> Vec<u32> {
         let n = self.ids.len();
         let mut dist = vec![UNREACHABLE; n];
         if root >= n {
@@ -248,23 +239,14 @@ impl Graph {
             if d > dist[v] {
                 continue;
             }
-            for e in self.links(v) {
-                let u = e.to;
-                // Links are two-way: the links into v come back from v's neighbours.
-                let mut relax = |metric: u32| {
-                    let nd = d.saturating_add(metric);
+            // Links are two-way: the links into v come from v's neighbours.
+            for u in self.links(v).iter().map(|e| e.to) {
+                for back in self.links(u).iter().filter(|b| b.to == v) {
+                    let nd = d.saturating_add(back.metric);
                     if nd < dist[u] {
                         dist[u] = nd;
                         heap.push(Reverse((nd, u)));
                     }
-                };
-                if reversed {
-                    self.links(u)
-                        .iter()
-                        .filter(|back| back.to == v)
-                        .for_each(|back| relax(back.metric));
-                } else {
-                    relax(e.metric);
                 }
             }
         }
