@@ -273,3 +273,113 @@ impl Lsdb {
             .collect()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use core::time::Duration;
+
+    use super::*;
+    use crate::net::Prefix;
+    use crate::ospf::packet::lsa::{
+        IntraAreaPrefixLsa, LsaBody, LsaPrefix, RouterFlags, RouterLink, RouterLinkType, RouterLsa,
+    };
+    use crate::ospf::packet::Options;
+
+    fn entry(ls_type: LsaType, router: u32, age: u16, body: LsaBody) -> (DbKey, Entry) {
+        let lsa = Lsa {
+            header: LsaHeader {
+                age,
+                ls_type,
+                id: 0,
+                adv_router: RouterId(router),
+                seq: 0,
+                checksum: 0,
+                length: 0,
+            },
+            body,
+        };
+        let key = (None, lsa.header.key());
+        let installed = Instant::from_secs(10);
+        let octets = Vec::new();
+        (
+            key,
+            Entry {
+                lsa,
+                octets,
+                installed,
+            },
+        )
+    }
+
+    fn router(id: u32, age: u16, neighbors: &[u32]) -> (DbKey, Entry) {
+        let links = neighbors
+            .iter()
+            .map(|&n| RouterLink {
+                kind: RouterLinkType::POINT_TO_POINT,
+                metric: 10,
+                interface_id: n,
+                neighbor_interface_id: id,
+                neighbor_router_id: RouterId(n),
+            })
+            .collect();
+        let body = LsaBody::Router(RouterLsa {
+            flags: RouterFlags::default(),
+            options: Options::router(),
+            links,
+        });
+        entry(LsaType::ROUTER, id, age, body)
+    }
+
+    fn prefixes(id: u32) -> (DbKey, Entry) {
+        let prefix: Prefix = "2001:db8::/48".parse().expect("a prefix");
+        let body = LsaBody::IntraAreaPrefix(IntraAreaPrefixLsa {
+            referenced_type: LsaType::ROUTER,
+            referenced_id: 0,
+            referenced_router: RouterId(id),
+            prefixes: vec![LsaPrefix::new(prefix)],
+        });
+        entry(LsaType::INTRA_AREA_PREFIX, id, 0, body)
+    }
+
+    /// The records SPF reads agree with the entries live at `now`, walked the slow way.
+    fn agrees(db: &Lsdb, now: Instant) -> bool {
+        let mut routers: Vec<&Lsa> = db
+            .iter()
+            .filter(|((scope, _), e)| scope.is_none() && e.age(now) < MAX_AGE)
+            .map(|(_, e)| &e.lsa)
+            .collect();
+        let prefixes: Vec<AdvertisedPrefix> = routers
+            .iter()
+            .flat_map(|l| AdvertisedPrefix::of(l))
+            .collect();
+        routers.sort_by_key(|l| (l.header.adv_router, l.header.id));
+        let links: Vec<AdvertisedLink> = routers.into_iter().flat_map(AdvertisedLink::of).collect();
+        db.live_links(now).collect::<Vec<_>>() == links
+            && db.live_prefixes(now).collect::<Vec<_>>() == prefixes
+    }
+
+    #[test]
+    fn spf_records_follow_installs_removals_and_aging() {
+        let now = Instant::from_secs(10);
+        let mut db = Lsdb::default();
+        for (key, e) in [router(3, 0, &[1, 2]), router(1, 0, &[3]), prefixes(3)] {
+            db.install(key, e, now);
+        }
+        // Router 2's Router-LSA reaches MaxAge 5 s after installation.
+        let (key, e) = router(2, MAX_AGE - 5, &[3]);
+        db.install(key, e, now);
+        assert_eq!(db.live_links(now).count(), 7);
+        assert!(agrees(&db, now));
+        let later = now + Duration::from_secs(5);
+        assert_eq!(db.live_links(later).count(), 5);
+        assert!(agrees(&db, later));
+        let (key, e) = router(3, 0, &[1]);
+        db.install(key, e, now);
+        assert!(agrees(&db, now));
+        db.remove(&key);
+        db.remove(&prefixes(3).0);
+        assert_eq!(db.live_prefixes(now).count(), 0);
+        assert!(agrees(&db, now));
+        assert_eq!(db.live_links(now).count(), 4);
+    }
+}
