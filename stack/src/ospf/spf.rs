@@ -167,17 +167,13 @@ impl Graph {
         for u in 0..self.ids.len() {
             let (from, to) = (self.start[u], self.start[u + 1]);
             self.start[u] = kept;
-            for i in from..to {
-                if keep[i] {
-                    self.edges[kept] = self.edges[i];
-                    kept += 1;
-                }
-            }
+            kept += keep[from..to].iter().filter(|&&k| k).count();
         }
         if let Some(end) = self.start.last_mut() {
             *end = kept;
         }
-        self.edges.truncate(kept);
+        let mut keep = keep.into_iter();
+        self.edges.retain(|_| keep.next().unwrap_or(false));
     }
 
     fn links(&self, u: usize) -> &[Edge] {
