@@ -79,9 +79,10 @@ fn replace<T>(
     new: impl Iterator<Item = T>,
     until: Option<Instant>,
 ) {
-    list.retain(|(k, _, _)| k != key);
+    // One LS type per list: the records of `key` are together where its (router, id) falls.
     let at = list.partition_point(|(k, _, _)| (k.adv_router, k.id) < (key.adv_router, key.id));
-    list.splice(at..at, new.map(|r| (*key, until, r)));
+    let end = at + list[at..].iter().take_while(|(k, _, _)| k == key).count();
+    list.splice(at..end, new.map(|r| (*key, until, r)));
 }
 
 /// The records live at `now` (age below MaxAge, as [`Entry::age`] counts).
