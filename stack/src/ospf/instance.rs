@@ -25,7 +25,7 @@ use super::packet::lsa::{
     RouterLink, RouterLinkType, RouterLsa, INITIAL_SEQUENCE, MAX_AGE,
 };
 use super::packet::{self, auth, Hello, Options, Packet, PacketBody};
-use super::spf::Graph;
+use super::spf::{EdgeMetrics, Graph, Tree};
 use super::{OspfError, RouterId};
 use crate::net::ipv6::ALL_SPF_ROUTERS;
 use crate::net::{IfaceId, Route, RouteSource, RoutingTable};
@@ -103,9 +103,11 @@ pub struct Instance {
     transmit: VecDeque<OspfTransmit>,
     own: BTreeMap<DbKey, Own>,
     backoff: SpfBackoff,
-    /// The directed links of the last SPF run's graph, and that graph.
-    edges: BTreeMap<(RouterId, RouterId), u32>,
+    /// The directed links of the last SPF run's graph, that graph and our tree on it (ordered FIB
+    /// only).
+    edges: EdgeMetrics,
     graph: Graph,
+    tree: Tree,
     /// Routes computed but held back by ordered FIB installation, each set until its instant, in
     /// order: a planned change arriving while an earlier one is held gets its own turn, so the
     /// earlier one's routes still go in at theirs (at most [`MAX_HELD`]).
@@ -131,8 +133,9 @@ impl Instance {
             transmit: VecDeque::new(),
             own: BTreeMap::new(),
             backoff: SpfBackoff::default(),
-            edges: BTreeMap::new(),
+            edges: EdgeMetrics::new(),
             graph: Graph::default(),
+            tree: Tree::default(),
             held: VecDeque::new(),
             routes: Vec::new(),
             routes_changed: false,
@@ -634,8 +637,8 @@ impl Instance {
         let desired = self.desired();
         let stale: Vec<DbKey> = self
             .lsdb
-            .iter()
-            .filter(|((_, k), e)| k.adv_router == self.config.router_id && e.age(now) < MAX_AGE)
+            .of_router(self.config.router_id)
+            .filter(|(_, e)| e.age(now) < MAX_AGE)
             .map(|(k, _)| *k)
             .filter(|k| !desired.contains_key(k))
             .collect();
@@ -760,16 +763,10 @@ impl Instance {
 
     fn run_spf(&mut self, now: Instant) {
         self.stats.spf_runs += 1;
-        let live: Vec<&Lsa> = self
-            .lsdb
-            .iter()
-            .filter(|((scope, _), e)| scope.is_none() && e.age(now) < MAX_AGE)
-            .map(|(_, e)| &e.lsa)
-            .collect();
-        let graph = Graph::build(live.iter().copied());
+        let graph = Graph::from_links(self.lsdb.live_links(now));
         let tree = graph.shortest_paths(self.config.router_id);
         let mut routes = Vec::new();
-        for r in tree.prefix_routes(live.iter().copied()) {
+        for r in tree.routes(self.lsdb.live_prefixes(now)) {
             let Some(hop) = r.first_hop else {
                 continue; // our own prefixes
             };
@@ -790,10 +787,17 @@ impl Instance {
                 });
             }
         }
-        let edges = graph.edge_metrics();
-        let at = self.install_at(&edges, &graph);
-        self.edges = edges;
-        self.graph = graph;
+        // The topology is kept only for ordered FIB installation.
+        let at = if self.config.ordered_fib {
+            let edges = graph.edge_metrics();
+            let at = self.install_at(&edges, &graph, &tree);
+            self.edges = edges;
+            self.graph = graph;
+            self.tree = tree;
+            at
+        } else {
+            None
+        };
         match at {
             Some(at) if at > now => {
                 let full = self.held.len() == MAX_HELD;
@@ -815,29 +819,22 @@ impl Instance {
     /// one link's delay, whatever else they heard meanwhile), the LONG_SPF_DELAY hold (by then
     /// every router has run SPF, whatever its back-off state) plus our rank × the per-rank delay;
     /// the latest of these, and routes already held keep their turn. `None`: at once.
-    fn install_at(
-        &self,
-        edges: &BTreeMap<(RouterId, RouterId), u32>,
-        graph: &Graph,
-    ) -> Option<Instant> {
+    fn install_at(&self, edges: &EdgeMetrics, graph: &Graph, tree: &Tree) -> Option<Instant> {
         let held = self.held.back().map(|(at, _)| *at);
-        if !self.config.ordered_fib {
-            return None;
-        }
         // Unplanned (a failure): converge now (RFC 6976 §4).
         let changes = ofib::planned_changes(&self.edges, edges)?;
         let t = &self.config.timers;
         let wait = |change: &ofib::LinkChange| {
-            let on = match change.news {
-                News::Bad => &self.graph,
-                News::Good => graph,
+            let (on, from_us) = match change.news {
+                News::Bad => (&self.graph, &self.tree),
+                News::Good => (graph, tree),
             };
             let learnt = change
                 .directions
                 .iter()
                 .filter_map(|&(from, _)| self.router_lsa_installed(from))
                 .max()?;
-            ofib::rank(on, change, self.config.router_id)
+            ofib::rank(on, from_us, change, self.config.router_id)
                 .map(|r| learnt + t.long_spf_delay + t.ofib_rank_delay * r.min(t.ofib_max_rank))
         };
         changes.iter().filter_map(wait).max().max(held)
@@ -846,10 +843,8 @@ impl Instance {
     /// When the newest Router-LSA of `router` was installed here.
     fn router_lsa_installed(&self, router: RouterId) -> Option<Instant> {
         self.lsdb
-            .iter()
-            .filter(|((scope, k), _)| {
-                scope.is_none() && k.ls_type == LsaType::ROUTER && k.adv_router == router
-            })
+            .of_router(router)
+            .filter(|((scope, k), _)| scope.is_none() && k.ls_type == LsaType::ROUTER)
             .map(|(_, e)| e.installed)
             .max()
     }

@@ -1,11 +1,14 @@
 //! The link-state database (RFC 2328 §12, §14): every LSA of the area (and of AS scope) plus the
 //! link-scope LSAs of each interface, with the octets as received for flooding unchanged, the ages
-//! derived from `now`, and which instances are being flushed.
+//! derived from `now`, and which instances are being flushed. The links and prefixes SPF reads are
+//! also kept decoded in compact arrays, so that a run does not walk the database.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::ops::Bound::{Excluded, Included, Unbounded};
 
-use super::packet::lsa::{FloodScope, Lsa, LsaHeader, LsaKey, MAX_AGE};
+use super::packet::lsa::{FloodScope, Lsa, LsaHeader, LsaKey, LsaType, MAX_AGE};
+use super::spf::{AdvertisedLink, AdvertisedPrefix};
+use super::RouterId;
 use crate::net::IfaceId;
 use crate::time::Instant;
 
@@ -65,6 +68,30 @@ pub fn db_key(iface: IfaceId, key: &LsaKey, known: bool) -> DbKey {
     (link.then_some(iface), *key)
 }
 
+/// Records of the area's LSAs of one type, each with its LSA's key and the instant that LSA
+/// reaches MaxAge (`None`: installed at MaxAge), by Advertising Router and Link State ID.
+type Records<T> = Vec<(LsaKey, Option<Instant>, T)>;
+
+/// Replaces the records of `key` in `list` with `new`.
+fn replace<T>(
+    list: &mut Records<T>,
+    key: &LsaKey,
+    new: impl Iterator<Item = T>,
+    until: Option<Instant>,
+) {
+    // One LS type per list: the records of `key` are together where its (router, id) falls.
+    let at = list.partition_point(|(k, _, _)| (k.adv_router, k.id) < (key.adv_router, key.id));
+    let end = at + list[at..].iter().take_while(|(k, _, _)| k == key).count();
+    list.splice(at..end, new.map(|r| (*key, until, r)));
+}
+
+/// The records live at `now` (age below MaxAge, as [`Entry::age`] counts).
+fn live<T: Copy>(list: &Records<T>, now: Instant) -> impl Iterator<Item = T> + '_ {
+    list.iter()
+        .filter(move |(_, until, _)| until.is_some_and(|t| now < t))
+        .map(|(_, _, r)| *r)
+}
+
 /// The database.
 #[derive(Debug, Clone, Default)]
 pub struct Lsdb {
@@ -73,6 +100,11 @@ pub struct Lsdb {
     by_max_age: BTreeMap<Instant, BTreeSet<DbKey>>,
     /// The entries installed at MaxAge (being flushed).
     installed_max_age: BTreeSet<DbKey>,
+    /// The entries by Advertising Router, so that a router's own LSAs are found without a walk.
+    by_router: BTreeMap<RouterId, BTreeSet<DbKey>>,
+    /// The Router-LSAs' links and the Intra-Area-Prefix-LSAs' prefixes.
+    links: Records<AdvertisedLink>,
+    prefixes: Records<AdvertisedPrefix>,
 }
 
 impl Lsdb {
@@ -108,6 +140,11 @@ impl Lsdb {
                 self.installed_max_age.insert(key);
             }
         }
+        self.by_router
+            .entry(key.1.adv_router)
+            .or_default()
+            .insert(key);
+        self.index_area(&key, Some(&entry));
         self.entries.insert(key, entry);
         changed
     }
@@ -115,7 +152,40 @@ impl Lsdb {
     /// Removes an entry.
     pub fn remove(&mut self, key: &DbKey) -> Option<Entry> {
         self.unindex(key);
+        if let Some(keys) = self.by_router.get_mut(&key.1.adv_router) {
+            keys.remove(key);
+            if keys.is_empty() {
+                self.by_router.remove(&key.1.adv_router);
+            }
+        }
+        self.index_area(key, None);
         self.entries.remove(key)
+    }
+
+    /// Files the links or prefixes of the area LSA at `key` (none when it is removed).
+    fn index_area(&mut self, key: &DbKey, entry: Option<&Entry>) {
+        let (None, k) = key else {
+            return;
+        };
+        let until = entry.and_then(Entry::max_age_at);
+        let lsa = entry.map(|e| &e.lsa);
+        if k.ls_type == LsaType::ROUTER {
+            let new = lsa.into_iter().flat_map(AdvertisedLink::of);
+            replace(&mut self.links, k, new, until);
+        } else if k.ls_type == LsaType::INTRA_AREA_PREFIX {
+            let new = lsa.into_iter().flat_map(AdvertisedPrefix::of);
+            replace(&mut self.prefixes, k, new, until);
+        }
+    }
+
+    /// The links of the Router-LSAs live at `now`, as [`super::spf::Graph::from_links`] takes them.
+    pub fn live_links(&self, now: Instant) -> impl Iterator<Item = AdvertisedLink> + '_ {
+        live(&self.links, now)
+    }
+
+    /// The prefixes of the Intra-Area-Prefix-LSAs live at `now`.
+    pub fn live_prefixes(&self, now: Instant) -> impl Iterator<Item = AdvertisedPrefix> + '_ {
+        live(&self.prefixes, now)
     }
 
     fn unindex(&mut self, key: &DbKey) {
@@ -158,6 +228,15 @@ impl Lsdb {
         self.entries.iter()
     }
 
+    /// The entries advertised by `router`, in database order.
+    pub fn of_router(&self, router: RouterId) -> impl Iterator<Item = (&DbKey, &Entry)> + '_ {
+        self.by_router
+            .get(&router)
+            .into_iter()
+            .flatten()
+            .filter_map(|k| Some((k, self.entries.get(k)?)))
+    }
+
     /// Number of LSAs.
     pub fn len(&self) -> usize {
         self.entries.len()
@@ -193,5 +272,115 @@ impl Lsdb {
             .filter(|((scope, _), _)| scope.is_none())
             .map(|((_, k), e)| (*k, e.lsa.header.seq, e.lsa.header.checksum))
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use core::time::Duration;
+
+    use super::*;
+    use crate::net::Prefix;
+    use crate::ospf::packet::lsa::{
+        IntraAreaPrefixLsa, LsaBody, LsaPrefix, RouterFlags, RouterLink, RouterLinkType, RouterLsa,
+    };
+    use crate::ospf::packet::Options;
+
+    fn entry(ls_type: LsaType, router: u32, age: u16, body: LsaBody) -> (DbKey, Entry) {
+        let lsa = Lsa {
+            header: LsaHeader {
+                age,
+                ls_type,
+                id: 0,
+                adv_router: RouterId(router),
+                seq: 0,
+                checksum: 0,
+                length: 0,
+            },
+            body,
+        };
+        let key = (None, lsa.header.key());
+        let installed = Instant::from_secs(10);
+        let octets = Vec::new();
+        (
+            key,
+            Entry {
+                lsa,
+                octets,
+                installed,
+            },
+        )
+    }
+
+    fn router(id: u32, age: u16, neighbors: &[u32]) -> (DbKey, Entry) {
+        let links = neighbors
+            .iter()
+            .map(|&n| RouterLink {
+                kind: RouterLinkType::POINT_TO_POINT,
+                metric: 10,
+                interface_id: n,
+                neighbor_interface_id: id,
+                neighbor_router_id: RouterId(n),
+            })
+            .collect();
+        let body = LsaBody::Router(RouterLsa {
+            flags: RouterFlags::default(),
+            options: Options::router(),
+            links,
+        });
+        entry(LsaType::ROUTER, id, age, body)
+    }
+
+    fn prefixes(id: u32) -> (DbKey, Entry) {
+        let prefix: Prefix = "2001:db8::/48".parse().expect("a prefix");
+        let body = LsaBody::IntraAreaPrefix(IntraAreaPrefixLsa {
+            referenced_type: LsaType::ROUTER,
+            referenced_id: 0,
+            referenced_router: RouterId(id),
+            prefixes: vec![LsaPrefix::new(prefix)],
+        });
+        entry(LsaType::INTRA_AREA_PREFIX, id, 0, body)
+    }
+
+    /// The records SPF reads agree with the entries live at `now`, walked the slow way.
+    fn agrees(db: &Lsdb, now: Instant) -> bool {
+        let mut routers: Vec<&Lsa> = db
+            .iter()
+            .filter(|((scope, _), e)| scope.is_none() && e.age(now) < MAX_AGE)
+            .map(|(_, e)| &e.lsa)
+            .collect();
+        let prefixes: Vec<AdvertisedPrefix> = routers
+            .iter()
+            .flat_map(|l| AdvertisedPrefix::of(l))
+            .collect();
+        routers.sort_by_key(|l| (l.header.adv_router, l.header.id));
+        let links: Vec<AdvertisedLink> = routers.into_iter().flat_map(AdvertisedLink::of).collect();
+        db.live_links(now).collect::<Vec<_>>() == links
+            && db.live_prefixes(now).collect::<Vec<_>>() == prefixes
+    }
+
+    #[test]
+    fn spf_records_follow_installs_removals_and_aging() {
+        let now = Instant::from_secs(10);
+        let mut db = Lsdb::default();
+        for (key, e) in [router(3, 0, &[1, 2]), router(1, 0, &[3]), prefixes(3)] {
+            db.install(key, e, now);
+        }
+        // Router 2's Router-LSA reaches MaxAge 5 s after installation.
+        let (key, e) = router(2, MAX_AGE - 5, &[3]);
+        db.install(key, e, now);
+        assert_eq!(db.live_links(now).count(), 7);
+        assert!(agrees(&db, now));
+        let later = now + Duration::from_secs(5);
+        assert_eq!(db.live_links(later).count(), 5);
+        assert!(agrees(&db, later));
+        let (key, e) = router(3, 0, &[1]);
+        db.install(key, e, now);
+        assert!(agrees(&db, now));
+        db.remove(&key);
+        db.remove(&prefixes(3).0);
+        assert_eq!(db.live_prefixes(now).count(), 0);
+        assert!(agrees(&db, now));
+        assert_eq!(db.live_links(now).count(), 4);
     }
 }

@@ -11,10 +11,8 @@
 //! on the new topology. Equal-cost alternatives are all followed (the height of a DAG, not of one
 //! tree), so the order holds whichever tie each router picks.
 
-use std::collections::BTreeMap;
-
 use super::instance::MAX_LINK_METRIC;
-use super::spf::{Graph, UNREACHABLE};
+use super::spf::{Graph, Tree, UNREACHABLE};
 use super::RouterId;
 
 /// Which way a link changed.
@@ -35,16 +33,13 @@ pub struct LinkChange {
     pub directions: Vec<(RouterId, RouterId)>,
 }
 
-/// The planned changes between two topologies (`Graph::edge_metrics`), one per link, when each
-/// link's change is all bad news or all good news. The loss of a link still at its normal cost is
-/// an unplanned failure: `None`, routes go in at once (RFC 6976 §4: oFIB is for non-urgent
-/// changes). Several links may change in one SPF run when planned changes elsewhere fall within
-/// one SPF back-off delay; another router may see them in separate runs, so each is ordered on
-/// its own and the routes wait for the latest (RFC 6976 covers a single change; docs/ospf.md).
-pub fn planned_changes(
-    old: &BTreeMap<(RouterId, RouterId), u32>,
-    new: &BTreeMap<(RouterId, RouterId), u32>,
-) -> Option<Vec<LinkChange>> {
+/// The planned changes between two topologies (`Graph::edge_metrics`, ascending by link), one per
+/// link, when each link's change is all bad news or all good news. The loss of a link still at its
+/// normal cost is an unplanned failure: `None`, routes go in at once (RFC 6976 §4: oFIB is for
+/// non-urgent changes). Several links may change in one SPF run when planned changes elsewhere fall
+/// within one SPF back-off delay; another router may see them in separate runs, so each is ordered
+/// on its own and the routes wait for the latest (RFC 6976 covers a single change; docs/ospf.md).
+pub fn planned_changes(old: &[(Link, u32)], new: &[(Link, u32)]) -> Option<Vec<LinkChange>> {
     let mut changes: Vec<LinkChange> = Vec::new();
     let mut note = |(a, b): (RouterId, RouterId), news: News| {
         let same = |c: &&mut LinkChange| {
@@ -62,47 +57,66 @@ pub fn planned_changes(
         }
         true
     };
-    for (&key, &was) in old {
-        let ok = match new.get(&key) {
+    let mut at = 0;
+    for &(key, was) in old {
+        let ok = match seek(new, &mut at, key) {
             None if was == u32::from(MAX_LINK_METRIC) => note(key, News::Bad),
             None => return None,
-            Some(&now) if now > was => note(key, News::Bad),
-            Some(&now) if now < was => note(key, News::Good),
+            Some(now) if now > was => note(key, News::Bad),
+            Some(now) if now < was => note(key, News::Good),
             Some(_) => true,
         };
         if !ok {
             return None;
         }
     }
-    for &key in new.keys().filter(|k| !old.contains_key(k)) {
-        if !note(key, News::Good) {
+    let mut at = 0;
+    for &(key, _) in new {
+        if seek(old, &mut at, key).is_none() && !note(key, News::Good) {
             return None;
         }
     }
     Some(changes)
 }
 
-/// Our rank for `change` on `graph` (the old topology for bad news, the new for good news), or
+/// A directed link (from, to).
+type Link = (RouterId, RouterId);
+
+/// The metric of `key` in `list` (ascending by link), searching on from `at`; successive keys must
+/// ascend, so that a whole list is walked once.
+fn seek(list: &[(Link, u32)], at: &mut usize, key: Link) -> Option<u32> {
+    while list.get(*at).is_some_and(|(k, _)| *k < key) {
+        *at += 1;
+    }
+    list.get(*at).filter(|(k, _)| *k == key).map(|(_, m)| *m)
+}
+
+/// Our rank for `change` on `graph` (the old topology for bad news, the new for good news; `tree`
+/// is our shortest-path tree on it), or
 /// `None` when none of our shortest paths crosses the changed link (our routes do not change: no
 /// need to wait).
-pub fn rank(graph: &Graph, change: &LinkChange, me: RouterId) -> Option<u32> {
+pub fn rank(graph: &Graph, tree: &Tree, change: &LinkChange, me: RouterId) -> Option<u32> {
     let me = graph.position(me)?;
-    change.directions.iter().find_map(|&(a, b)| {
-        let (a, b) = (graph.position(a)?, graph.position(b)?);
+    // A router uses a → b when it has a shortest path to b through it.
+    let uses =
+        |to_a: u32, ab: u32, to_b: u32| to_a != UNREACHABLE && to_a.saturating_add(ab) == to_b;
+    change.directions.iter().find_map(|&(a_id, b_id)| {
+        let (a, b) = (graph.position(a_id)?, graph.position(b_id)?);
         let ab = graph
             .out_edges(a)
             .filter(|&(to, _)| to == b)
             .map(|(_, m)| m)
             .min()?;
-        let to_a = graph.distances_to(a);
-        let to_b = graph.distances_to(b);
-        // Routers with a shortest path to b through a → b (the link's users).
-        let users: Vec<bool> = (0..to_a.len())
-            .map(|r| to_a[r] != UNREACHABLE && to_a[r].saturating_add(ab) == to_b[r])
-            .collect();
-        if !users[me] {
+        // Our own tree tells whether we are a user, before anyone else's distances are computed.
+        let from_me = |r| tree.distance(r).unwrap_or(UNREACHABLE);
+        if !uses(from_me(a_id), ab, from_me(b_id)) {
             return None;
         }
+        let to_a = graph.distances_to(a);
+        let to_b = graph.distances_to(b);
+        let users: Vec<bool> = (0..to_a.len())
+            .map(|r| uses(to_a[r], ab, to_b[r]))
+            .collect();
         let mut order: Vec<usize> = (0..users.len()).filter(|&r| users[r]).collect();
         order.sort_by_key(|&r| to_a[r]);
         // The next hops of r towards a that are users too: r's parents in the reverse DAG.
@@ -134,6 +148,8 @@ pub fn rank(graph: &Graph, change: &LinkChange, me: RouterId) -> Option<u32> {
 
 #[cfg(test)]
 mod tests {
+    use std::collections::BTreeMap;
+
     use super::*;
     use crate::ospf::packet::lsa::{
         Lsa, LsaBody, LsaHeader, LsaType, RouterFlags, RouterLink, RouterLinkType, RouterLsa,
@@ -201,7 +217,9 @@ mod tests {
         assert_eq!(change.news, News::Bad);
         assert_eq!(change.directions, vec![(RouterId(3), RouterId(4))]);
         // Users of 3 → 4: 3, 2, 1 (5 goes direct). 1 is farthest: first; 3 last.
-        let ranks: Vec<_> = (1..=5).map(|r| rank(&old, change, RouterId(r))).collect();
+        let ranks: Vec<_> = (1..=5)
+            .map(|r| rank(&old, &old.shortest_paths(RouterId(r)), change, RouterId(r)))
+            .collect();
         assert_eq!(ranks, vec![Some(0), Some(1), Some(2), None, None]);
     }
 
@@ -221,7 +239,9 @@ mod tests {
         };
         assert_eq!(change.news, News::Good);
         assert_eq!(change.directions.len(), 2);
-        let ranks: Vec<_> = (1..=5).map(|r| rank(&new, change, RouterId(r))).collect();
+        let ranks: Vec<_> = (1..=5)
+            .map(|r| rank(&new, &new.shortest_paths(RouterId(r)), change, RouterId(r)))
+            .collect();
         // 3 → 4 is used by 3, 2, 1 (3 first); 4 → 3 by 4, then 5.
         assert_eq!(ranks, vec![Some(2), Some(1), Some(0), Some(0), Some(1)]);
     }

@@ -5,9 +5,12 @@
 //! Only point-to-point links are graph edges: the instance runs no broadcast networks, so Network-LSAs
 //! (transit vertices) are decoded but not used. Equal-cost paths are not kept: the first found wins
 //! (vertices are ordered by Router ID, so the choice is deterministic).
+//!
+//! Routers are indexed by their place among the ascending Router IDs and links are kept in one flat
+//! array (compressed adjacency), so a run allocates a handful of vectors whatever the area's size.
 
 use std::cmp::Reverse;
-use std::collections::{BTreeMap, BinaryHeap, HashMap};
+use std::collections::BinaryHeap;
 
 use super::packet::lsa::{Lsa, LsaBody, LsaType, RouterLinkType};
 use super::packet::PrefixOptions;
@@ -16,6 +19,77 @@ use crate::net::Prefix;
 
 /// Distance of an unreachable vertex.
 pub const UNREACHABLE: u32 = u32::MAX;
+
+/// What a Router-LSA says for the graph: that its router exists (`link: None`) and each of its
+/// point-to-point links (neighbour, metric, our Interface ID).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct AdvertisedLink {
+    /// The Advertising Router.
+    pub router: RouterId,
+    /// A link of it, or `None` for the router itself.
+    pub link: Option<(RouterId, u16, u32)>,
+}
+
+impl AdvertisedLink {
+    /// The router of a Router-LSA, then its point-to-point links (nothing for other LSAs).
+    pub fn of(lsa: &Lsa) -> impl Iterator<Item = Self> + '_ {
+        let router = lsa.header.adv_router;
+        let links = match &lsa.body {
+            LsaBody::Router(body) => Some(body.links.iter()),
+            _ => None,
+        };
+        let own = links.is_some().then_some(Self { router, link: None });
+        own.into_iter().chain(
+            links
+                .into_iter()
+                .flatten()
+                .filter(|l| l.kind == RouterLinkType::POINT_TO_POINT)
+                .map(move |l| Self {
+                    router,
+                    link: Some((l.neighbor_router_id, l.metric, l.interface_id)),
+                }),
+        )
+    }
+}
+
+/// A prefix as an Intra-Area-Prefix-LSA referencing its router's Router-LSA advertises it, NU
+/// prefixes left out (RFC 5340 §4.8.3, §A.4.1.1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct AdvertisedPrefix {
+    /// The Advertising Router.
+    pub router: RouterId,
+    /// The prefix.
+    pub prefix: Prefix,
+    /// Its metric.
+    pub metric: u16,
+}
+
+impl AdvertisedPrefix {
+    /// The prefixes of an Intra-Area-Prefix-LSA that references a Router-LSA (nothing for others).
+    pub fn of(lsa: &Lsa) -> impl Iterator<Item = Self> + '_ {
+        let router = lsa.header.adv_router;
+        let prefixes = match &lsa.body {
+            LsaBody::IntraAreaPrefix(body)
+                if body.referenced_type == LsaType::ROUTER && body.referenced_router == router =>
+            {
+                Some(body.prefixes.iter())
+            }
+            _ => None,
+        };
+        prefixes
+            .into_iter()
+            .flatten()
+            .filter(|p| !p.options.has(PrefixOptions::NU))
+            .map(move |p| Self {
+                router,
+                prefix: p.prefix,
+                metric: p.value,
+            })
+    }
+}
+
+/// Every directed two-way link as ((from, to), its lowest metric), ascending by (from, to).
+pub type EdgeMetrics = Vec<((RouterId, RouterId), u32)>;
 
 #[derive(Debug, Clone, Copy)]
 struct Edge {
@@ -27,9 +101,11 @@ struct Edge {
 /// The area graph: routers and the two-way point-to-point links between them.
 #[derive(Debug, Clone, Default)]
 pub struct Graph {
+    /// Router IDs, ascending: a router's index is its place here.
     ids: Vec<RouterId>,
-    index: HashMap<RouterId, usize>,
-    adj: Vec<Vec<Edge>>,
+    /// Router `u`'s links are `edges[start[u]..start[u + 1]]`.
+    start: Vec<usize>,
+    edges: Vec<Edge>,
 }
 
 impl Graph {
@@ -40,51 +116,71 @@ impl Graph {
             .into_iter()
             .filter(|l| matches!(l.body, LsaBody::Router(_)))
             .collect();
-        // RFC 5340 §4.4.3.2: a router may split its links over several Router-LSAs; they are merged.
         routers.sort_by_key(|l| (l.header.adv_router, l.header.id));
-        let mut graph = Graph::default();
-        for lsa in &routers {
-            graph.vertex(lsa.header.adv_router);
-        }
-        for lsa in &routers {
-            let LsaBody::Router(body) = &lsa.body else {
+        Self::from_links(routers.into_iter().flat_map(AdvertisedLink::of))
+    }
+
+    /// The graph of `links`, grouped by router in ascending Router ID (each router's Router-LSAs
+    /// by ascending Link State ID, as [`AdvertisedLink::of`] gives them).
+    pub fn from_links(links: impl IntoIterator<Item = AdvertisedLink>) -> Self {
+        // RFC 5340 §4.4.3.2: a router may split its links over several Router-LSAs; they are merged.
+        let links: Vec<AdvertisedLink> = links.into_iter().collect();
+        let mut ids: Vec<RouterId> = links.iter().map(|l| l.router).collect();
+        ids.dedup();
+        let mut start = Vec::with_capacity(ids.len() + 1);
+        let mut edges = Vec::new();
+        for l in &links {
+            let Some((neighbor, metric, interface_id)) = l.link else {
                 continue;
             };
-            let from = graph.index[&lsa.header.adv_router];
-            for link in &body.links {
-                if link.kind != RouterLinkType::POINT_TO_POINT {
-                    continue;
-                }
-                let Some(&to) = graph.index.get(&link.neighbor_router_id) else {
-                    continue;
-                };
-                graph.adj[from].push(Edge {
-                    to,
-                    metric: u32::from(link.metric),
-                    interface_id: link.interface_id,
-                });
+            let (Ok(from), Ok(to)) = (ids.binary_search(&l.router), ids.binary_search(&neighbor))
+            else {
+                continue;
+            };
+            while start.len() <= from {
+                start.push(edges.len());
             }
+            edges.push(Edge {
+                to,
+                metric: u32::from(metric),
+                interface_id,
+            });
         }
-        // RFC 2328 §16.1 (2)(b): a link counts only if the far end links back.
-        let back: Vec<Vec<usize>> = graph
-            .adj
-            .iter()
-            .map(|edges| edges.iter().map(|e| e.to).collect())
-            .collect();
-        for (from, edges) in graph.adj.iter_mut().enumerate() {
-            edges.retain(|e| back[e.to].contains(&from));
-        }
+        start.resize(ids.len() + 1, edges.len());
+        let mut graph = Graph { ids, start, edges };
+        graph.keep_two_way();
         graph
     }
 
-    fn vertex(&mut self, id: RouterId) -> usize {
-        if let Some(&at) = self.index.get(&id) {
-            return at;
+    /// RFC 2328 §16.1 (2)(b): a link counts only if the far end links back.
+    fn keep_two_way(&mut self) {
+        let graph = &*self;
+        let keep: Vec<bool> = (0..graph.ids.len())
+            .flat_map(|u| {
+                graph
+                    .links(u)
+                    .iter()
+                    .map(move |e| graph.links(e.to).iter().any(|back| back.to == u))
+            })
+            .collect();
+        let mut kept = 0;
+        for u in 0..self.ids.len() {
+            let (from, to) = (self.start[u], self.start[u + 1]);
+            self.start[u] = kept;
+            kept += keep[from..to].iter().filter(|&&k| k).count();
         }
-        self.ids.push(id);
-        self.adj.push(Vec::new());
-        self.index.insert(id, self.ids.len() - 1);
-        self.ids.len() - 1
+        if let Some(end) = self.start.last_mut() {
+            *end = kept;
+        }
+        let mut keep = keep.into_iter();
+        self.edges.retain(|_| keep.next().unwrap_or(false));
+    }
+
+    fn links(&self, u: usize) -> &[Edge] {
+        self.start
+            .get(u..u + 2)
+            .and_then(|s| self.edges.get(s[0]..s[1]))
+            .unwrap_or(&[])
     }
 
     /// Number of routers.
@@ -99,24 +195,28 @@ impl Graph {
 
     /// The index of router `id`.
     pub(crate) fn position(&self, id: RouterId) -> Option<usize> {
-        self.index.get(&id).copied()
+        self.ids.binary_search(&id).ok()
     }
 
     /// The links leaving router `u` (by index) with their metrics.
     pub(crate) fn out_edges(&self, u: usize) -> impl Iterator<Item = (usize, u32)> + '_ {
-        self.adj[u].iter().map(|e| (e.to, e.metric))
+        self.links(u).iter().map(|e| (e.to, e.metric))
     }
 
-    /// Every directed two-way link, (from, to) → its lowest metric.
-    pub fn edge_metrics(&self) -> BTreeMap<(RouterId, RouterId), u32> {
-        let mut out = BTreeMap::new();
-        for (from, edges) in self.adj.iter().enumerate() {
-            for e in edges {
-                out.entry((self.ids[from], self.ids[e.to]))
-                    .and_modify(|m: &mut u32| *m = (*m).min(e.metric))
-                    .or_insert(e.metric);
-            }
+    /// Every directed two-way link with its lowest metric.
+    pub fn edge_metrics(&self) -> EdgeMetrics {
+        let mut out = Vec::with_capacity(self.edges.len());
+        for (u, &from) in self.ids.iter().enumerate() {
+            let first = out.len();
+            out.extend(
+                self.links(u)
+                    .iter()
+                    .map(|e| ((from, self.ids[e.to]), e.metric)),
+            );
+            out[first..].sort_unstable();
         }
+        // Sorted by (link, metric): the first of each link has its lowest metric.
+        out.dedup_by_key(|(link, _)| *link);
         out
     }
 
@@ -124,13 +224,10 @@ impl Graph {
     /// (the reverse shortest-path tree of RFC 6976 §5.1).
     pub(crate) fn distances_to(&self, root: usize) -> Vec<u32> {
         let n = self.ids.len();
-        let mut incoming: Vec<Vec<(usize, u32)>> = vec![Vec::new(); n];
-        for (from, edges) in self.adj.iter().enumerate() {
-            for e in edges {
-                incoming[e.to].push((from, e.metric));
-            }
-        }
         let mut dist = vec![UNREACHABLE; n];
+        if root >= n {
+            return dist;
+        }
         let mut heap = BinaryHeap::with_capacity(n);
         dist[root] = 0;
         heap.push(Reverse((0u32, root)));
@@ -138,11 +235,14 @@ impl Graph {
             if d > dist[v] {
                 continue;
             }
-            for &(u, metric) in &incoming[v] {
-                let nd = d.saturating_add(metric);
-                if nd < dist[u] {
-                    dist[u] = nd;
-                    heap.push(Reverse((nd, u)));
+            // Links are two-way: the links into v come from v's neighbours.
+            for u in self.links(v).iter().map(|e| e.to) {
+                for back in self.links(u).iter().filter(|b| b.to == v) {
+                    let nd = d.saturating_add(back.metric);
+                    if nd < dist[u] {
+                        dist[u] = nd;
+                        heap.push(Reverse((nd, u)));
+                    }
                 }
             }
         }
@@ -152,12 +252,8 @@ impl Graph {
     /// Dijkstra from `root` (RFC 2328 §16.1).
     pub fn shortest_paths(&self, root: RouterId) -> Tree {
         let n = self.ids.len();
-        let mut tree = Tree {
-            dist: BTreeMap::new(),
-            first_hop: BTreeMap::new(),
-        };
-        let Some(&start) = self.index.get(&root) else {
-            return tree;
+        let Some(start) = self.position(root) else {
+            return Tree::default();
         };
         let mut dist = vec![UNREACHABLE; n];
         let mut hop: Vec<Option<FirstHop>> = vec![None; n];
@@ -170,7 +266,7 @@ impl Graph {
                 continue;
             }
             done[u] = true;
-            for e in &self.adj[u] {
+            for e in self.links(u) {
                 let nd = d.saturating_add(e.metric);
                 if nd < dist[e.to] {
                     dist[e.to] = nd;
@@ -186,15 +282,11 @@ impl Graph {
                 }
             }
         }
-        for (i, id) in self.ids.iter().enumerate() {
-            if dist[i] != UNREACHABLE {
-                tree.dist.insert(*id, dist[i]);
-                if let Some(h) = hop[i] {
-                    tree.first_hop.insert(*id, h);
-                }
-            }
+        Tree {
+            ids: self.ids.clone(),
+            dist,
+            hop,
         }
-        tree
     }
 }
 
@@ -208,12 +300,13 @@ pub struct FirstHop {
 }
 
 /// The shortest-path tree.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct Tree {
-    /// Distance to every reachable router (the root included, at 0).
-    pub dist: BTreeMap<RouterId, u32>,
-    /// First hop towards every reachable router but the root.
-    pub first_hop: BTreeMap<RouterId, FirstHop>,
+    /// The graph's Router IDs, ascending.
+    ids: Vec<RouterId>,
+    /// By router index: the distance ([`UNREACHABLE`] if none) and the first hop.
+    dist: Vec<u32>,
+    hop: Vec<Option<FirstHop>>,
 }
 
 /// A prefix reachable through the tree.
@@ -230,43 +323,47 @@ pub struct PrefixRoute {
 }
 
 impl Tree {
+    fn reached(&self, router: RouterId) -> Option<usize> {
+        let at = self.ids.binary_search(&router).ok()?;
+        (self.dist[at] != UNREACHABLE).then_some(at)
+    }
+
+    /// The distance to `router` (0 for the root), `None` when it is unreachable.
+    pub fn distance(&self, router: RouterId) -> Option<u32> {
+        self.reached(router).map(|at| self.dist[at])
+    }
+
+    /// The first hop towards `router` (`None` for the root and unreachable routers).
+    pub fn first_hop(&self, router: RouterId) -> Option<FirstHop> {
+        self.reached(router).and_then(|at| self.hop[at])
+    }
+
     /// The best route to each prefix advertised in the Intra-Area-Prefix-LSAs among `lsas` that
     /// reference a reachable router's Router-LSA (RFC 5340 §4.8.3); NU prefixes are skipped
-    /// (§A.4.1.1). Ties go to the lower advertising Router ID.
+    /// (§A.4.1.1). Ties go to the lower advertising Router ID. Ascending by prefix.
     pub fn prefix_routes<'a>(&self, lsas: impl IntoIterator<Item = &'a Lsa>) -> Vec<PrefixRoute> {
-        let mut best: BTreeMap<Prefix, PrefixRoute> = BTreeMap::new();
-        for lsa in lsas {
-            let LsaBody::IntraAreaPrefix(body) = &lsa.body else {
-                continue;
-            };
-            if body.referenced_type != LsaType::ROUTER
-                || body.referenced_router != lsa.header.adv_router
-            {
-                continue;
-            }
-            let router = lsa.header.adv_router;
-            let Some(&d) = self.dist.get(&router) else {
-                continue;
-            };
-            for p in &body.prefixes {
-                if p.options.has(PrefixOptions::NU) {
-                    continue;
-                }
-                let route = PrefixRoute {
+        self.routes(lsas.into_iter().flat_map(AdvertisedPrefix::of))
+    }
+
+    /// The best route to each of `prefixes` whose router is reachable, as
+    /// [`Tree::prefix_routes`].
+    pub fn routes(&self, prefixes: impl IntoIterator<Item = AdvertisedPrefix>) -> Vec<PrefixRoute> {
+        let mut routes: Vec<PrefixRoute> = prefixes
+            .into_iter()
+            .filter_map(|p| {
+                let at = self.reached(p.router)?;
+                Some(PrefixRoute {
                     prefix: p.prefix,
-                    metric: d.saturating_add(u32::from(p.value)),
-                    router,
-                    first_hop: self.first_hop.get(&router).copied(),
-                };
-                best.entry(p.prefix)
-                    .and_modify(|r| {
-                        if (route.metric, route.router) < (r.metric, r.router) {
-                            *r = route;
-                        }
-                    })
-                    .or_insert(route);
-            }
-        }
-        best.into_values().collect()
+                    metric: self.dist[at].saturating_add(u32::from(p.metric)),
+                    router: p.router,
+                    first_hop: self.hop[at],
+                })
+            })
+            .collect();
+        // Best first within each prefix; the sort is stable, so of equals (the same router, hence
+        // the same route) the first seen stays.
+        routes.sort_by_key(|r| (r.prefix, r.metric, r.router));
+        routes.dedup_by_key(|r| r.prefix);
+        routes
     }
 }
