@@ -2,9 +2,10 @@
 //! one frame, and each alone (the ground's core, the spacecraft's core), against the raw
 //! `aes-gcm` seal + open, seal and open of the same payload in the same run.
 
+use aes_gcm::aead::inout::InOutBuf;
 use aes_gcm::aead::{AeadInOut, KeyInit};
 use aes_gcm::{Aes256Gcm, Nonce};
-use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion, Throughput};
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use stack::link::{FrameType, TcFrameRepr};
 use stack::sdls::{
     KeyRole, KeyState, MemoryCounterStore, SaChannel, SaConfig, SdlsConfig, SdlsEndpoint, SecretKey,
@@ -104,23 +105,21 @@ fn bench(c: &mut Criterion) {
                     .unwrap()
             })
         });
-        // Open needs the same ciphertext each time: a fresh copy per iteration, made outside the
-        // timed part.
+        // Open needs the same ciphertext each time: it decrypts from `sealed` into a work buffer
+        // (out of place, no copy), as `process_tc` decrypts into its output buffer.
         let iv = nonce();
         let mut sealed = buf.clone();
         let tag = cipher
             .encrypt_inout_detached(&iv.into(), &aad, sealed.as_mut_slice().into())
             .unwrap();
+        let mut plain = vec![0u8; len];
         group.bench_with_input(BenchmarkId::new("raw_aes_gcm_open", len), &len, |b, _| {
-            b.iter_batched_ref(
-                || sealed.clone(),
-                |ct| {
-                    cipher
-                        .decrypt_inout_detached(&iv.into(), &aad, ct.as_mut_slice().into(), &tag)
-                        .unwrap()
-                },
-                BatchSize::SmallInput,
-            )
+            b.iter(|| {
+                let inout = InOutBuf::new(&sealed, &mut plain).unwrap();
+                cipher
+                    .decrypt_inout_detached(&iv.into(), &aad, inout, &tag)
+                    .unwrap()
+            })
         });
     }
     group.finish();
