@@ -98,24 +98,31 @@ fn a_reroute_counts_from_the_failures_detection() {
     let scenario = scenario();
     let plan = scenario.contact_plan().unwrap();
     let t = stack::ospf::Timers::default();
-    for (mode, detected) in [
-        // The link layer reports the cut at once.
-        (Mode::LinkLayer, Duration::ZERO..=Duration::ZERO),
-        // RouterDeadInterval after the last Hello heard: 30–40 s after the cut.
+    let dead_after = t.dead_interval - t.hello_interval..=t.dead_interval;
+    for (mode, detected, rerouted) in [
+        // The link layer reports the cut at once; SPF back-off and flooding take well under 1 s.
+        (
+            Mode::LinkLayer,
+            Duration::ZERO..=Duration::ZERO,
+            Duration::ZERO..=Duration::from_secs(1),
+        ),
+        // RouterDeadInterval after the last Hello heard: 30–40 s after the cut, and the reroute
+        // within a second of that.
         (
             Mode::HelloOnly,
-            t.dead_interval - t.hello_interval..=t.dead_interval,
+            dead_after.clone(),
+            *dead_after.start()..=*dead_after.end() + Duration::from_secs(1),
         ),
     ] {
         let reroutes = reroute_times(&plan, &scenario, mode, 2);
         assert!(!reroutes.is_empty(), "{mode:?}: no failure placed");
         for r in reroutes {
-            let (Some(delivered), Some(at)) = (r.delivered, r.detected) else {
-                panic!("{mode:?}: {r:?}");
+            let (Some(at), Some(time)) = (r.detected, r.time()) else {
+                panic!("{mode:?}: not detected or not rerouted: {r:?}");
             };
             assert!(detected.contains(&at), "{mode:?}: {r:?}");
-            assert_eq!(r.time(), Some(delivered.max(at)));
-            assert_eq!(r.restored_by_another_change(), delivered < at);
+            assert!(rerouted.contains(&time), "{mode:?}: {r:?}");
+            assert!(r.path_at_end, "{mode:?}: {r:?}");
         }
     }
 }

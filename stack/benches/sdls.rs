@@ -112,10 +112,10 @@ fn bench(c: &mut Criterion) {
         let tag = cipher
             .encrypt_inout_detached(&iv.into(), &aad, sealed.as_mut_slice().into())
             .unwrap();
-        let mut plain = vec![0u8; len];
+        let mut opened = vec![0u8; len];
         group.bench_with_input(BenchmarkId::new("raw_aes_gcm_open", len), &len, |b, _| {
             b.iter(|| {
-                let inout = InOutBuf::new(&sealed, &mut plain).unwrap();
+                let inout = InOutBuf::new(&sealed, &mut opened).unwrap();
                 cipher
                     .decrypt_inout_detached(&iv.into(), &aad, inout, &tag)
                     .unwrap()

@@ -54,7 +54,8 @@ impl RunReport {
     }
 }
 
-/// One unplanned failure: when the probe flow delivered again and when the routers noticed.
+/// One unplanned failure: when the probe flow delivered again, when the routers noticed, and
+/// whether the flow still had a path once they had reacted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Reroute {
     /// From the cut to the arrival of the first probe sent after it (`None`: none within three
@@ -64,14 +65,20 @@ pub struct Reroute {
     /// link layer's report, or RouterDeadInterval), to the probe interval (`None`: not within
     /// three minutes).
     pub detected: Option<Duration>,
+    /// From the cut to the arrival of the first probe sent at or after the detection (`None`:
+    /// not detected, or no such probe arrived within three minutes).
+    pub after_detection: Option<Duration>,
+    /// Whether the flow had a path through the tables three minutes after the cut.
+    pub path_at_end: bool,
 }
 
 impl Reroute {
-    /// The reroute time: the flow delivers again and the failure has been detected. A flow a
-    /// planned change elsewhere moved off the failed link before the routers noticed the failure
-    /// counts from the detection: its early recovery says nothing about failure handling.
+    /// The reroute time: the failure has been detected and a probe sent after that arrives, and
+    /// the flow still has a path at the end of the wait. A flow a planned change elsewhere moved
+    /// off the failed link before the routers noticed the failure counts from the detection:
+    /// its early recovery says nothing about failure handling.
     pub fn time(&self) -> Option<Duration> {
-        Some(self.delivered?.max(self.detected?))
+        self.after_detection.filter(|_| self.path_at_end)
     }
 
     /// Whether the flow delivered again before the failure was detected (another change gave it
@@ -141,7 +148,8 @@ pub fn run(
 /// Reroutes after `failures` unplanned ISL failures spread over the plan: each in a fresh
 /// network started a warm-up before it, cutting the middle ISL of the path of probe flow
 /// `i mod flows` (or the next flow with a path; if none has one, 10 s later); when a probe sent
-/// after the cut first arrives and when an end of the link first dropped the adjacency.
+/// after the cut first arrives, when an end of the link first dropped the adjacency, when a
+/// probe sent after that arrives, and whether the flow still has a path three minutes on.
 /// A failure that finds no flow with a path before the plan ends is left out.
 pub fn reroute_times(
     plan: &ContactPlan,
@@ -180,21 +188,28 @@ pub fn reroute_times(
             net.fail_link(link);
             net.watch(flow);
             let (a, b) = (plan.links[link].a, plan.links[link].b);
-            let mut t = at;
-            let detected = loop {
-                if !adjacent(&net, a, b) || !adjacent(&net, b, a) {
-                    break Some(Duration::from_secs_f64(t - at));
-                }
-                if t >= at + REROUTE_WAIT_S {
-                    break None;
-                }
-                t += scenario.probe_interval.as_secs_f64();
+            let step = scenario.probe_interval.as_secs_f64();
+            let steps = (REROUTE_WAIT_S / step).ceil() as u64;
+            // Stepped by probe intervals from the cut (multiplied, not summed: no drift).
+            let detected_at = (0..=steps).map(|k| at + k as f64 * step).find(|&t| {
                 net.run_until(t);
-            };
+                !adjacent(&net, a, b) || !adjacent(&net, b, a)
+            });
+            let delivered = net.watched(flow);
+            if detected_at.is_some() {
+                net.watch(flow);
+            }
             net.run_until(at + REROUTE_WAIT_S);
+            let since_cut = |t: f64| Duration::from_secs_f64(t - at);
+            let f = flows[flow];
+            let after_detection = detected_at.and_then(|d| Some(since_cut(d) + net.watched(flow)?));
             Some(Reroute {
-                delivered: net.watched(flow),
-                detected,
+                // Nothing arrived before the detection: the first arrival after the cut is the
+                // first after the detection (bar a probe in flight across the detection).
+                delivered: delivered.or(after_detection),
+                detected: detected_at.map(since_cut),
+                after_detection,
+                path_at_end: net.path(f.src, f.dst).is_some(),
             })
         })
         .collect()

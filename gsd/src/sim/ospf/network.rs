@@ -388,7 +388,8 @@ impl<'p> Network<'p> {
         net
     }
 
-    /// Planned changes the contact plan could not keep [`SPREAD_GAP_S`] apart within their windows.
+    /// Planned changes the contact plan could not place within their windows with [`SPREAD_GAP_S`]
+    /// to every other change and MinLSInterval + 1 s between a router's originations.
     pub fn crowded(&self) -> usize {
         self.crowded
     }

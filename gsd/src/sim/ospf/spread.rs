@@ -5,11 +5,12 @@
 //! A planned change reaches the routing at its *effective* instant: a gain when the interface
 //! comes up, a loss when its cost is raised (`predicted_lead` before the loss). The contact plan
 //! knows every change, so it can announce a loss earlier than it happens (the link goes unused a
-//! little longer) and a gain later (the link is used a little later) — never the other way. An
-//! earliest-deadline-first pass over these windows keeps the effective instants `gap` apart, and
+//! little longer) and a gain later (the link is used a little later) — never the other way. A
+//! pass over these windows (earliest deadline first among the changes that fit at the current
+//! instant, so not strictly EDF) keeps the effective instants `gap` apart, and
 //! each router's Router-LSA originations (a gain's, a loss's raise and its removal)
 //! `router_gap` apart: a router defers an origination that comes sooner than MinLSInterval after
-//! its previous one (RFC 5340 §4.1.1, RFC 2328 §12.4 and App. B), which would move that change's
+//! its previous one (RFC 2328 §12.4 and App. B, which RFC 5340 keeps), which would move that change's
 //! effective instant past the gap onto the next change.
 
 use super::plan::{LinkKind, PlanLink};
