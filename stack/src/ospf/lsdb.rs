@@ -286,12 +286,12 @@ mod tests {
     };
     use crate::ospf::packet::Options;
 
-    fn entry(ls_type: LsaType, router: u32, age: u16, body: LsaBody) -> (DbKey, Entry) {
+    fn entry(ls_type: LsaType, router: u32, id: u32, age: u16, body: LsaBody) -> (DbKey, Entry) {
         let lsa = Lsa {
             header: LsaHeader {
                 age,
                 ls_type,
-                id: 0,
+                id,
                 adv_router: RouterId(router),
                 seq: 0,
                 checksum: 0,
@@ -312,14 +312,15 @@ mod tests {
         )
     }
 
-    fn router(id: u32, age: u16, neighbors: &[u32]) -> (DbKey, Entry) {
+    /// Router-LSA `id` of router `router`.
+    fn router_lsa(router: u32, id: u32, age: u16, neighbors: &[u32]) -> (DbKey, Entry) {
         let links = neighbors
             .iter()
             .map(|&n| RouterLink {
                 kind: RouterLinkType::POINT_TO_POINT,
                 metric: 10,
                 interface_id: n,
-                neighbor_interface_id: id,
+                neighbor_interface_id: router,
                 neighbor_router_id: RouterId(n),
             })
             .collect();
@@ -328,37 +329,44 @@ mod tests {
             options: Options::router(),
             links,
         });
-        entry(LsaType::ROUTER, id, age, body)
+        entry(LsaType::ROUTER, router, id, age, body)
     }
 
-    fn prefixes(id: u32) -> (DbKey, Entry) {
-        let prefix: Prefix = "2001:db8::/48".parse().expect("a prefix");
+    fn router(router: u32, age: u16, neighbors: &[u32]) -> (DbKey, Entry) {
+        router_lsa(router, 0, age, neighbors)
+    }
+
+    /// Intra-Area-Prefix-LSA `id` of router `router`, referencing its Router-LSA.
+    fn prefix_lsa(router: u32, id: u32, age: u16, prefix: &str) -> (DbKey, Entry) {
+        let prefix: Prefix = prefix.parse().expect("a prefix");
         let body = LsaBody::IntraAreaPrefix(IntraAreaPrefixLsa {
             referenced_type: LsaType::ROUTER,
             referenced_id: 0,
-            referenced_router: RouterId(id),
+            referenced_router: RouterId(router),
             prefixes: vec![LsaPrefix::new(prefix)],
         });
-        entry(LsaType::INTRA_AREA_PREFIX, id, 0, body)
+        entry(LsaType::INTRA_AREA_PREFIX, router, id, age, body)
     }
 
-    /// The records SPF reads agree with the entries live at `now`, walked the slow way.
+    fn prefixes(router: u32) -> (DbKey, Entry) {
+        prefix_lsa(router, 0, 0, "2001:db8::/48")
+    }
+
+    /// The records SPF reads agree with the entries live at `now`, walked the slow way: by
+    /// Advertising Router, then Link State ID.
     fn agrees(db: &Lsdb, now: Instant) -> bool {
-        let mut routers: Vec<&Lsa> = db
+        let mut lsas: Vec<&Lsa> = db
             .iter()
             .filter(|((scope, _), e)| scope.is_none() && e.age(now) < MAX_AGE)
             .map(|(_, e)| &e.lsa)
             .collect();
-        let prefixes: Vec<AdvertisedPrefix> = routers
-            .iter()
-            .flat_map(|l| AdvertisedPrefix::of(l))
-            .collect();
-        routers.sort_by_key(|l| (l.header.adv_router, l.header.id));
-        let links: Vec<AdvertisedLink> = routers.into_iter().flat_map(AdvertisedLink::of).collect();
+        lsas.sort_by_key(|l| (l.header.adv_router, l.header.id));
+        let prefixes: Vec<AdvertisedPrefix> =
+            lsas.iter().flat_map(|l| AdvertisedPrefix::of(l)).collect();
+        let links: Vec<AdvertisedLink> = lsas.into_iter().flat_map(AdvertisedLink::of).collect();
         db.live_links(now).collect::<Vec<_>>() == links
             && db.live_prefixes(now).collect::<Vec<_>>() == prefixes
     }
-
     #[test]
     fn spf_records_follow_installs_removals_and_aging() {
         let now = Instant::from_secs(10);
@@ -382,5 +390,51 @@ mod tests {
         assert_eq!(db.live_prefixes(now).count(), 0);
         assert!(agrees(&db, now));
         assert_eq!(db.live_links(now).count(), 4);
+    }
+
+    #[test]
+    fn spf_records_order_several_lsas_per_router_and_skip_max_age_installs() {
+        let now = Instant::from_secs(10);
+        let mut db = Lsdb::default();
+        // Router 1's Router-LSAs arrive out of Link State ID order; router 3 has two prefix LSAs.
+        for (key, e) in [
+            router_lsa(1, 7, 0, &[3]),
+            router(3, 0, &[1, 2]),
+            router_lsa(1, 2, 0, &[2]),
+            prefix_lsa(3, 5, 0, "2001:db8:5::/48"),
+            prefix_lsa(1, 0, 0, "2001:db8:1::/48"),
+            prefix_lsa(3, 1, 0, "2001:db8:3::/48"),
+        ] {
+            db.install(key, e, now);
+        }
+        assert!(agrees(&db, now));
+        let neighbors: Vec<Option<RouterId>> = db
+            .live_links(now)
+            .filter(|l| l.router == RouterId(1))
+            .map(|l| l.link.map(|(n, _, _)| n))
+            .collect();
+        // LSID 2 (router, neighbour 2) before LSID 7 (router, neighbour 3).
+        assert_eq!(
+            neighbors,
+            [None, Some(RouterId(2)), None, Some(RouterId(3))]
+        );
+        let ours: Vec<Prefix> = db.live_prefixes(now).map(|p| p.prefix).collect();
+        let expected: Vec<Prefix> = ["2001:db8:1::/48", "2001:db8:3::/48", "2001:db8:5::/48"]
+            .iter()
+            .map(|p| p.parse().expect("a prefix"))
+            .collect();
+        assert_eq!(ours, expected);
+
+        // Instances installed at MaxAge (being flushed) never count, whatever `now`.
+        let (key, e) = router_lsa(1, 7, MAX_AGE, &[3]);
+        assert_eq!(e.max_age_at(), None);
+        db.install(key, e, now);
+        let (key, e) = prefix_lsa(3, 5, MAX_AGE, "2001:db8:5::/48");
+        db.install(key, e, now);
+        for at in [Instant::from_secs(0), now, now + Duration::from_secs(1)] {
+            assert!(agrees(&db, at));
+        }
+        assert_eq!(db.live_links(now).filter(|l| l.router == RouterId(1)).count(), 2);
+        assert_eq!(db.live_prefixes(now).count(), 2);
     }
 }

@@ -120,11 +120,13 @@ impl Graph {
         Self::from_links(routers.into_iter().flat_map(AdvertisedLink::of))
     }
 
-    /// The graph of `links`, grouped by router in ascending Router ID (each router's Router-LSAs
-    /// by ascending Link State ID, as [`AdvertisedLink::of`] gives them).
+    /// The graph of `links` (in any order; of one router's links, the earlier ones win ties, so
+    /// give each router's Router-LSAs by ascending Link State ID as [`Graph::build`] does).
     pub fn from_links(links: impl IntoIterator<Item = AdvertisedLink>) -> Self {
         // RFC 5340 §4.4.3.2: a router may split its links over several Router-LSAs; they are merged.
-        let links: Vec<AdvertisedLink> = links.into_iter().collect();
+        let mut links: Vec<AdvertisedLink> = links.into_iter().collect();
+        // Stable, and linear on the already grouped input the database gives.
+        links.sort_by_key(|l| l.router);
         let mut ids: Vec<RouterId> = links.iter().map(|l| l.router).collect();
         ids.dedup();
         let mut start = Vec::with_capacity(ids.len() + 1);
@@ -152,17 +154,52 @@ impl Graph {
         graph
     }
 
+    /// The same routers with every link turned around (`to` is then the advertising router and
+    /// the metric its side's); of the links into a router, those from lower indices come first.
+    /// Linear in the links (counting sort).
+    fn transposed(&self) -> Graph {
+        let n = self.ids.len();
+        let mut start = vec![0; n + 1];
+        for e in &self.edges {
+            start[e.to + 1] += 1;
+        }
+        for v in 0..n {
+            start[v + 1] += start[v];
+        }
+        let mut next = start.clone();
+        let mut edges = vec![
+            Edge {
+                to: 0,
+                metric: 0,
+                interface_id: 0,
+            };
+            self.edges.len()
+        ];
+        for u in 0..n {
+            for e in self.links(u) {
+                edges[next[e.to]] = Edge { to: u, ..*e };
+                next[e.to] += 1;
+            }
+        }
+        Graph {
+            ids: self.ids.clone(),
+            start,
+            edges,
+        }
+    }
+
     /// RFC 2328 §16.1 (2)(b): a link counts only if the far end links back.
     fn keep_two_way(&mut self) {
-        let graph = &*self;
-        let keep: Vec<bool> = (0..graph.ids.len())
-            .flat_map(|u| {
-                graph
-                    .links(u)
-                    .iter()
-                    .map(move |e| graph.links(e.to).iter().any(|back| back.to == u))
-            })
-            .collect();
+        let into = self.transposed();
+        // `linked_back[v] == u` while router u is visited: v has a link to u.
+        let mut linked_back = vec![usize::MAX; self.ids.len()];
+        let mut keep = Vec::with_capacity(self.edges.len());
+        for u in 0..self.ids.len() {
+            for e in into.links(u) {
+                linked_back[e.to] = u;
+            }
+            keep.extend(self.links(u).iter().map(|e| linked_back[e.to] == u));
+        }
         let mut kept = 0;
         for u in 0..self.ids.len() {
             let (from, to) = (self.start[u], self.start[u + 1]);
@@ -224,44 +261,36 @@ impl Graph {
     /// (the reverse shortest-path tree of RFC 6976 §5.1).
     pub(crate) fn distances_to(&self, root: usize) -> Vec<u32> {
         let n = self.ids.len();
-        let mut dist = vec![UNREACHABLE; n];
         if root >= n {
-            return dist;
+            return vec![UNREACHABLE; n];
         }
-        let mut heap = BinaryHeap::with_capacity(n);
-        dist[root] = 0;
-        heap.push(Reverse((0u32, root)));
-        while let Some(Reverse((d, v))) = heap.pop() {
-            if d > dist[v] {
-                continue;
-            }
-            // Links are two-way: the links into v come from v's neighbours.
-            for u in self.links(v).iter().map(|e| e.to) {
-                for back in self.links(u).iter().filter(|b| b.to == v) {
-                    let nd = d.saturating_add(back.metric);
-                    if nd < dist[u] {
-                        dist[u] = nd;
-                        heap.push(Reverse((nd, u)));
-                    }
-                }
-            }
-        }
-        dist
+        self.transposed().dijkstra(root).0
     }
 
     /// Dijkstra from `root` (RFC 2328 §16.1).
     pub fn shortest_paths(&self, root: RouterId) -> Tree {
-        let n = self.ids.len();
         let Some(start) = self.position(root) else {
             return Tree::default();
         };
+        let (dist, hop) = self.dijkstra(start);
+        Tree {
+            ids: self.ids.clone(),
+            dist,
+            hop,
+        }
+    }
+
+    /// The distance and first hop of every router (by index) from `start`, a valid index.
+    fn dijkstra(&self, start: usize) -> (Vec<u32>, Vec<Option<FirstHop>>) {
+        let n = self.ids.len();
         let mut dist = vec![UNREACHABLE; n];
         let mut hop: Vec<Option<FirstHop>> = vec![None; n];
         let mut done = vec![false; n];
         let mut heap = BinaryHeap::with_capacity(n);
         dist[start] = 0;
-        heap.push(Reverse((0u32, self.ids[start], start)));
-        while let Some(Reverse((d, _, u))) = heap.pop() {
+        heap.push(Reverse((0u32, start)));
+        // Indices ascend with Router IDs, so ties pop by Router ID.
+        while let Some(Reverse((d, u))) = heap.pop() {
             if done[u] {
                 continue;
             }
@@ -278,15 +307,11 @@ impl Graph {
                     } else {
                         hop[u]
                     };
-                    heap.push(Reverse((nd, self.ids[e.to], e.to)));
+                    heap.push(Reverse((nd, e.to)));
                 }
             }
         }
-        Tree {
-            ids: self.ids.clone(),
-            dist,
-            hop,
-        }
+        (dist, hop)
     }
 }
 
@@ -365,5 +390,36 @@ impl Tree {
         routes.sort_by_key(|r| (r.prefix, r.metric, r.router));
         routes.dedup_by_key(|r| r.prefix);
         routes
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use proptest::prelude::*;
+
+    use super::*;
+
+    proptest! {
+        /// The reverse tree agrees with every router's own tree, on asymmetric, parallel and
+        /// one-way links.
+        #[test]
+        fn distances_to_match_each_routers_own_tree(
+            links in prop::collection::vec((1u32..=6, 1u32..=7, 0u16..8), 0..30),
+        ) {
+            let graph = Graph::from_links(links.iter().flat_map(|&(from, to, metric)| {
+                [
+                    AdvertisedLink { router: RouterId(from), link: None },
+                    AdvertisedLink { router: RouterId(from), link: Some((RouterId(to), metric, 0)) },
+                ]
+            }));
+            for root in 0..graph.len() {
+                let to_root = graph.distances_to(root);
+                for (u, &d) in to_root.iter().enumerate() {
+                    let tree = graph.shortest_paths(graph.ids[u]);
+                    prop_assert_eq!(tree.distance(graph.ids[root]).unwrap_or(UNREACHABLE), d);
+                }
+            }
+            prop_assert!(graph.distances_to(graph.len()).iter().all(|&d| d == UNREACHABLE));
+        }
     }
 }
