@@ -33,13 +33,18 @@ struct Area {
 
 fn area() -> impl Strategy<Value = Area> {
     (2u32..=12).prop_flat_map(|n| {
-        let link = (1..=n + UNKNOWN, 0u16..=12, 0u32..3);
+        // Dense and with small metrics, so that two-way links, ties and long paths are common.
+        let link = (1..=n + UNKNOWN, 0u16..=4, 0u32..3);
+        let lsa_links = prop::collection::vec(link, 0..2 * n as usize);
         // Link State IDs distinct per router; none at all leaves the router unknown.
-        let router_lsas = prop::collection::btree_map(0u32..4, prop::collection::vec(link, 0..6), 0..3)
-            .prop_map(|m| m.into_iter().collect::<Vec<_>>());
+        let router_lsas = prop_oneof![
+            1 => Just(Vec::new()),
+            6 => prop::collection::btree_map(0u32..4, lsa_links, 1..3)
+                .prop_map(|m| m.into_iter().collect::<Vec<_>>()),
+        ];
         // Mostly the router's own Router-LSA (0); sometimes another router's, to be ignored.
         let referenced = prop_oneof![4 => Just(0), 1 => 1..=n];
-        let prefix = (0u8..4, 0u16..6, prop::bool::weighted(0.2));
+        let prefix = (0u8..4, 0u16..3, prop::bool::weighted(0.2));
         let prefix_lsa = (referenced, prop::collection::vec(prefix, 0..4));
         let per_router = (router_lsas, prop::collection::vec(prefix_lsa, 0..3));
         (
@@ -182,9 +187,8 @@ fn check(area: &Area) -> Result<(), TestCaseError> {
         .map(|(&(a, b), &m)| ((RouterId(a), RouterId(b)), m))
         .collect();
     prop_assert_eq!(graph.edge_metrics(), edges.clone());
-    // from_links takes its links in any order.
-    let mut links: Vec<AdvertisedLink> = lsas.iter().flat_map(AdvertisedLink::of).collect();
-    links.reverse();
+    // from_links takes its links in any order (here by descending Router ID, as `lsas` are).
+    let links = lsas.iter().flat_map(AdvertisedLink::of);
     prop_assert_eq!(Graph::from_links(links).edge_metrics(), edges);
 
     // Distances.
