@@ -175,9 +175,7 @@ fn check(area: &Area) -> Result<(), TestCaseError> {
     let graph = Graph::build(&lsas);
     let reference = Reference::new(area);
     let known = |r: u32| {
-        r >= 1
-            && (r as usize) <= area.lsas.len()
-            && !area.lsas[r as usize - 1].0.is_empty()
+        r >= 1 && (r as usize) <= area.lsas.len() && !area.lsas[r as usize - 1].0.is_empty()
     };
 
     // Links and their metrics.

@@ -434,7 +434,12 @@ mod tests {
         for at in [Instant::from_secs(0), now, now + Duration::from_secs(1)] {
             assert!(agrees(&db, at));
         }
-        assert_eq!(db.live_links(now).filter(|l| l.router == RouterId(1)).count(), 2);
+        assert_eq!(
+            db.live_links(now)
+                .filter(|l| l.router == RouterId(1))
+                .count(),
+            2
+        );
         assert_eq!(db.live_prefixes(now).count(), 2);
     }
 }
