@@ -10,6 +10,7 @@ use core::time::Duration;
 use ospf_common::{walker_grid, Net};
 use stack::net::IfaceId;
 use stack::ospf::neighbor::NeighborState;
+use stack::ospf::packet::lsa::LsaBody;
 
 fn grid() -> Net {
     let (n, edges) = walker_grid(3, 4);
@@ -133,4 +134,53 @@ fn predicted_loss_moves_traffic_before_the_link_goes() {
     }
     net.run_until(back + Duration::from_secs(30));
     net.check_routes(&alive);
+}
+
+/// A router's metric for its link to `peer` in the Router-LSA `node` holds from `adv`.
+fn advertised_metric(net: &Net, node: usize, adv: usize, peer: usize) -> Option<u16> {
+    let peer_id = net.nodes[peer].config().router_id;
+    let adv_id = net.nodes[adv].config().router_id;
+    net.nodes[node]
+        .lsdb()
+        .of_router(adv_id)
+        .filter_map(|(_, e)| match &e.lsa.body {
+            LsaBody::Router(r) => Some(r),
+            _ => None,
+        })
+        .flat_map(|r| &r.links)
+        .find(|l| l.neighbor_router_id == peer_id)
+        .map(|l| l.metric)
+}
+
+#[test]
+fn a_refresh_due_just_before_a_predicted_raise_does_not_delay_it() {
+    let mut net = grid();
+    let link = net.links[0];
+    let (a, b) = (link.a.0, link.b.0);
+    let t = stack::ospf::Timers::default();
+    // When `a` refreshes its Router-LSA (LSRefreshTime after it was last originated).
+    let me = net.nodes[a].config().router_id;
+    let refresh = net.nodes[a]
+        .lsdb()
+        .of_router(me)
+        .find(|(_, e)| matches!(e.lsa.body, LsaBody::Router(_)))
+        .map(|(_, e)| e.installed + t.ls_refresh - Duration::from_secs(e.lsa.header.age.into()))
+        .unwrap();
+    // A loss predicted so that its raise falls 2 s after that refresh.
+    let raise = refresh + Duration::from_secs(2);
+    net.run_until(raise - Duration::from_secs(120));
+    for (node, iface) in [link.a, link.b] {
+        let now = net.now;
+        net.nodes[node]
+            .handle_predicted_link_change(now, IfaceId(iface), raise + t.predicted_lead, false)
+            .unwrap();
+    }
+    // MinLSInterval (5 s) behind a refresh at `refresh`, the raise would reach `b` only at
+    // `refresh + 5 s`; refreshed early, it goes out on time.
+    net.run_until(raise + Duration::from_millis(500));
+    assert_eq!(
+        advertised_metric(&net, b, a, b),
+        Some(stack::ospf::instance::MAX_LINK_METRIC),
+        "the raise is late"
+    );
 }

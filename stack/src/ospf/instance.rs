@@ -36,6 +36,9 @@ use crate::time::Instant;
 pub const MAX_LINK_METRIC: u16 = 0xFFFF;
 /// IPv6 header, OSPF header, LSU count and a trailer's worth of room kept free in every LSU.
 const LSU_OVERHEAD: usize = 40 + 16 + 4 + 80;
+/// Margin past MinLSInterval between an early Router-LSA refresh and a predicted change's
+/// origination (a gained link's adjacency reaches Full ~0.3 s after its interface comes up).
+const PLANNED_MARGIN: Duration = Duration::from_secs(1);
 
 /// Route sets held for the ordered FIB at once (implementation bound; RFC 6976 orders one change
 /// at a time): planned changes overlapping beyond it share the last turn.
@@ -651,7 +654,7 @@ impl Instance {
             let up_to_date = existing.is_some_and(|e| {
                 e.lsa.body == body
                     && e.age(now) < MAX_AGE
-                    && Duration::from_secs(u64::from(e.age(now))) < t.ls_refresh
+                    && now < self.refresh_at(&key, e)
                     && own
                         .floor
                         .is_none_or(|f| (e.lsa.header.seq as i32) > f as i32)
@@ -856,6 +859,40 @@ impl Instance {
         }
     }
 
+    /// When own LSA `key`, installed as `e`, is due for refresh: at LSRefreshTime (RFC 2328
+    /// §12.4), except that a Router-LSA refresh falling less than MinLSInterval + 1 s before a
+    /// predicted change's origination comes that long before it instead. Otherwise the planned
+    /// origination would wait MinLSInterval behind the refresh (§12.4) and reach the network late,
+    /// overlapping the next planned change (docs/ospf.md "Findings"). An early refresh is only a
+    /// new instance of unchanged content.
+    fn refresh_at(&self, key: &DbKey, e: &Entry) -> Instant {
+        let t = self.config.timers;
+        let age = Duration::from_secs(u64::from(e.lsa.header.age));
+        let due = e.installed + t.ls_refresh.saturating_sub(age);
+        if key.1.ls_type != LsaType::ROUTER {
+            return due;
+        }
+        let clear = t.min_ls_interval + PLANNED_MARGIN;
+        self.planned_originations()
+            .filter(|&w| due <= w && w < due + clear)
+            .map(|w| w - clear)
+            .fold(due, Instant::min)
+    }
+
+    /// The instants predicted changes will re-originate our Router-LSA: a predicted loss's raise
+    /// and the loss itself, a predicted gain.
+    fn planned_originations(&self) -> impl Iterator<Item = Instant> + '_ {
+        let lead = self.config.timers.predicted_lead;
+        self.interfaces.iter().flat_map(move |i| {
+            let (raise, change) = match i.prediction {
+                Some(Prediction::Loss(when)) => ((!i.raised_cost).then(|| when - lead), Some(when)),
+                Some(Prediction::Gain(when)) => (None, Some(when)),
+                None => (None, None),
+            };
+            raise.into_iter().chain(change)
+        })
+    }
+
     /// The next instant [`Instance::handle_timeout`] has work.
     pub fn poll_timeout(&self) -> Option<Instant> {
         let t = self.config.timers;
@@ -894,8 +931,7 @@ impl Instance {
                 .get_exact(key)
                 .filter(|e| e.lsa.header.age < MAX_AGE)
             {
-                let age = Duration::from_secs(u64::from(e.lsa.header.age));
-                at(e.installed + t.ls_refresh.saturating_sub(age));
+                at(self.refresh_at(key, e));
             }
         }
         if let Some(when) = self.lsdb.next_max_age(self.aged_until) {
