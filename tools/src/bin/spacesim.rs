@@ -713,6 +713,24 @@ fn ospf(hours: f64, failures: usize, only: Option<&str>, start: f64) -> ExitCode
                 r.crowded
             );
         }
+        // Where to look: the bursts of hand-over losses, the first few with their instants.
+        const SHOWN: usize = 12;
+        if !r.bursts.is_empty() {
+            let shown: Vec<String> = r.bursts[..r.bursts.len().min(SHOWN)]
+                .iter()
+                .map(|b| {
+                    format!(
+                        "{:.1}–{:.1} s: {} ({} loops)",
+                        b.from_s, b.to_s, b.probes, b.loops
+                    )
+                })
+                .collect();
+            println!(
+                "  ({} bursts of hand-over losses; first: {})",
+                r.bursts.len(),
+                shown.join("; ")
+            );
+        }
         lsas.push(r.per_day(r.flood.lsas));
     }
     if let [aware, plain, _] = lsas[..] {

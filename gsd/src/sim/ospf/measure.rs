@@ -5,7 +5,7 @@ use std::time::Duration;
 
 use stack::ospf::neighbor::NeighborState;
 
-use super::network::{FloodStats, FlowStats, Mode, Network, NetworkConfig};
+use super::network::{FloodStats, FlowStats, LossBurst, Mode, Network, NetworkConfig};
 use super::plan::{ContactPlan, LinkKind};
 use super::scenario::Scenario;
 
@@ -30,6 +30,8 @@ pub struct RunReport {
     pub stalls: u64,
     /// Planned changes the contact plan could not spread apart (`Network::crowded`).
     pub crowded: usize,
+    /// The hand-over losses of the measured part, as bursts in time order.
+    pub bursts: Vec<LossBurst>,
 }
 
 impl RunReport {
@@ -142,6 +144,7 @@ pub fn run(
         measured_s: plan.duration_s - scenario.start_s - scenario.warmup_s,
         stalls: net.stalls(),
         crowded: net.crowded(),
+        bursts: net.loss_bursts().to_vec(),
     }
 }
 

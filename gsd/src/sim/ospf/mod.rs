@@ -19,6 +19,6 @@ pub mod scenario;
 pub mod spread;
 
 pub use measure::{reroute_times, run, Reroute, RunReport};
-pub use network::{FloodStats, Flow, FlowStats, Losses, Mode, Network, NetworkConfig};
+pub use network::{FloodStats, Flow, FlowStats, LossBurst, Losses, Mode, Network, NetworkConfig};
 pub use plan::{ContactPlan, IslRules, LinkKind};
 pub use scenario::{Scenario, ScenarioError};

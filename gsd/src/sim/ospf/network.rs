@@ -105,6 +105,22 @@ impl Losses {
     }
 }
 
+/// A burst of hand-over losses: losses less than [`BURST_GAP_S`] apart, on any flow.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LossBurst {
+    /// First loss, seconds into the plan.
+    pub from_s: f64,
+    /// Last loss, seconds into the plan.
+    pub to_s: f64,
+    /// Probes lost.
+    pub probes: u64,
+    /// Of them, lost to a forwarding loop (hop limit).
+    pub loops: u64,
+}
+
+/// Hand-over losses closer than this belong to one burst, seconds.
+pub const BURST_GAP_S: f64 = 1.0;
+
 /// What happened to one flow's probes.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct FlowStats {
@@ -254,6 +270,8 @@ pub struct Network<'p> {
     now: Instant,
     seq: u64,
     flow_stats: Vec<FlowStats>,
+    /// The hand-over losses, as bursts in time order.
+    bursts: Vec<LossBurst>,
     /// Per flow: watching for the first delivery of a probe sent at or after this instant.
     watch: Vec<Option<(Instant, Option<Instant>)>>,
     /// Per flow: since when a physical path has existed.
@@ -365,6 +383,7 @@ impl<'p> Network<'p> {
             now: instant(start),
             seq: 0,
             flow_stats: vec![FlowStats::default(); flows],
+            bursts: Vec::new(),
             watch: vec![None; flows],
             reachable_since: vec![None; flows],
             flood: FloodStats::default(),
@@ -407,6 +426,11 @@ impl<'p> Network<'p> {
     /// Per-flow probe counters.
     pub fn flow_stats(&self) -> &[FlowStats] {
         &self.flow_stats
+    }
+
+    /// The hand-over losses so far, as bursts (where to look when the count is not 0).
+    pub fn loss_bursts(&self) -> &[LossBurst] {
+        &self.bursts
     }
 
     /// Counters of what the routers sent.
@@ -711,7 +735,25 @@ impl<'p> Network<'p> {
         if p.counted {
             let handover = self.settled(p.flow);
             let s = &mut self.flow_stats[p.flow];
+            let loops = s.lost.hop_limit;
             *cause(if handover { &mut s.lost } else { &mut s.outage }) += 1;
+            if handover {
+                let looped = u64::from(s.lost.hop_limit > loops);
+                let now = seconds(self.now);
+                match self.bursts.last_mut() {
+                    Some(b) if now - b.to_s < BURST_GAP_S => {
+                        b.to_s = now;
+                        b.probes += 1;
+                        b.loops += looped;
+                    }
+                    _ => self.bursts.push(LossBurst {
+                        from_s: now,
+                        to_s: now,
+                        probes: 1,
+                        loops: looped,
+                    }),
+                }
+            }
         }
     }
 
