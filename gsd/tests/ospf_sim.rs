@@ -91,6 +91,16 @@ fn contact_plan_loses_nothing_plain_ospf_does_and_routing_converges() {
         plain.lost() > 0,
         "plain OSPF lost nothing: the scenario tests nothing"
     );
+    // The bursts account for every hand-over loss, loops included, in time order.
+    assert!(aware.bursts.is_empty());
+    let in_bursts: u64 = plain.bursts.iter().map(|b| b.probes).sum();
+    let loops: u64 = plain.bursts.iter().map(|b| b.loops).sum();
+    assert_eq!(in_bursts, plain.lost());
+    assert_eq!(
+        loops,
+        plain.flows.iter().map(|f| f.lost.hop_limit).sum::<u64>()
+    );
+    assert!(plain.bursts.windows(2).all(|w| w[0].to_s < w[1].from_s));
 }
 
 #[test]

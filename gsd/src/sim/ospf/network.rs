@@ -103,6 +103,22 @@ impl Losses {
     pub fn total(&self) -> u64 {
         self.no_route + self.link_down + self.hop_limit
     }
+
+    fn count(&mut self, cause: Cause) {
+        *match cause {
+            Cause::NoRoute => &mut self.no_route,
+            Cause::LinkDown => &mut self.link_down,
+            Cause::HopLimit => &mut self.hop_limit,
+        } += 1;
+    }
+}
+
+/// Why a probe was lost (the fields of [`Losses`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Cause {
+    NoRoute,
+    LinkDown,
+    HopLimit,
 }
 
 /// A burst of hand-over losses: losses less than [`BURST_GAP_S`] apart, on any flow.
@@ -539,7 +555,7 @@ impl<'p> Network<'p> {
             Event::Probe(p) => {
                 let broken = p.over.is_some_and(|(l, g)| self.generation[l] != g);
                 if broken {
-                    self.lost(p, |l| &mut l.link_down);
+                    self.lost(p, Cause::LinkDown);
                 } else {
                     self.forward(p);
                 }
@@ -731,29 +747,30 @@ impl<'p> Network<'p> {
 
     /// A counted probe lost now: a hand-over loss when the flow is still physically connected (and
     /// settled), else an outage.
-    fn lost(&mut self, p: Probe, cause: impl Fn(&mut Losses) -> &mut u64) {
-        if p.counted {
-            let handover = self.settled(p.flow);
-            let s = &mut self.flow_stats[p.flow];
-            let loops = s.lost.hop_limit;
-            *cause(if handover { &mut s.lost } else { &mut s.outage }) += 1;
-            if handover {
-                let looped = u64::from(s.lost.hop_limit > loops);
-                let now = seconds(self.now);
-                match self.bursts.last_mut() {
-                    Some(b) if now - b.to_s < BURST_GAP_S => {
-                        b.to_s = now;
-                        b.probes += 1;
-                        b.loops += looped;
-                    }
-                    _ => self.bursts.push(LossBurst {
-                        from_s: now,
-                        to_s: now,
-                        probes: 1,
-                        loops: looped,
-                    }),
-                }
+    fn lost(&mut self, p: Probe, cause: Cause) {
+        if !p.counted {
+            return;
+        }
+        let handover = self.settled(p.flow);
+        let s = &mut self.flow_stats[p.flow];
+        if !handover {
+            s.outage.count(cause);
+            return;
+        }
+        s.lost.count(cause);
+        let (now, looped) = (seconds(self.now), u64::from(cause == Cause::HopLimit));
+        match self.bursts.last_mut() {
+            Some(b) if now - b.to_s < BURST_GAP_S => {
+                b.to_s = now;
+                b.probes += 1;
+                b.loops += looped;
             }
+            _ => self.bursts.push(LossBurst {
+                from_s: now,
+                to_s: now,
+                probes: 1,
+                loops: looped,
+            }),
         }
     }
 
@@ -769,14 +786,14 @@ impl<'p> Network<'p> {
             return;
         }
         let Some(iface) = self.tables[p.at][dst] else {
-            return self.lost(p, |l| &mut l.no_route);
+            return self.lost(p, Cause::NoRoute);
         };
         let l = self.iface_link[p.at][iface.0 as usize];
         if !self.up[l] {
-            return self.lost(p, |l| &mut l.link_down);
+            return self.lost(p, Cause::LinkDown);
         }
         if p.hops >= HOP_LIMIT {
-            return self.lost(p, |l| &mut l.hop_limit);
+            return self.lost(p, Cause::HopLimit);
         }
         let (next, _) = self.peer(l, p.at);
         let at = self.now + self.delay(l);
