@@ -73,3 +73,16 @@ fn a_second_planned_change_while_routes_are_held_keeps_the_first_ones_order() {
         );
     }
 }
+
+#[test]
+fn two_planned_changes_seen_in_one_spf_run_keep_each_ones_order() {
+    // Raised together or within one SPF back-off delay: most routers see both in one run, and
+    // each route must follow the order of the change it crosses.
+    for gap_ms in [0, 30, 100] {
+        let ordered = broken_during_raises(true, Some(Duration::from_millis(gap_ms)));
+        assert!(
+            ordered.iter().all(|&w| w == 0),
+            "second raise {gap_ms} ms later broke forwarding: {ordered:?}"
+        );
+    }
+}

@@ -25,10 +25,10 @@ use super::packet::lsa::{
     RouterLink, RouterLinkType, RouterLsa, INITIAL_SEQUENCE, MAX_AGE,
 };
 use super::packet::{self, auth, Hello, Options, Packet, PacketBody};
-use super::spf::{EdgeMetrics, Graph, Tree};
+use super::spf::{EdgeMetrics, Graph, PrefixRoute, Tree};
 use super::{OspfError, RouterId};
 use crate::net::ipv6::ALL_SPF_ROUTERS;
-use crate::net::{IfaceId, Route, RouteSource, RoutingTable};
+use crate::net::{IfaceId, Prefix, Route, RouteSource, RoutingTable};
 use crate::time::Instant;
 
 /// The cost a link is advertised with while its loss is predicted: MaxLinkMetric, still usable but
@@ -40,8 +40,8 @@ const LSU_OVERHEAD: usize = 40 + 16 + 4 + 80;
 /// origination (a gained link's adjacency reaches Full ~0.3 s after its interface comes up).
 const PLANNED_MARGIN: Duration = Duration::from_secs(1);
 
-/// Route sets held for the ordered FIB at once (implementation bound; RFC 6976 orders one change
-/// at a time): planned changes overlapping beyond it share the last turn.
+/// Changes of one prefix's route held for the ordered FIB at once (implementation bound; RFC 6976
+/// orders one change at a time): planned changes overlapping beyond it share the last turn.
 const MAX_HELD: usize = 8;
 
 /// An OSPF packet for a link: send it with `Router::send_on(now, iface, src, dst, OSPF, 1, payload)`.
@@ -86,6 +86,14 @@ pub struct OspfStats {
     pub spf_runs: u64,
 }
 
+/// A route change held back by the ordered FIB until its instant (`None`: the route goes).
+#[derive(Debug, Clone, Copy)]
+struct Held {
+    at: Instant,
+    prefix: Prefix,
+    route: Option<Route>,
+}
+
 #[derive(Debug, Clone, Copy, Default)]
 struct Own {
     last: Option<Instant>,
@@ -106,15 +114,17 @@ pub struct Instance {
     transmit: VecDeque<OspfTransmit>,
     own: BTreeMap<DbKey, Own>,
     backoff: SpfBackoff,
-    /// The directed links of the last SPF run's graph, that graph and our tree on it (ordered FIB
-    /// only).
+    /// The directed links of the last SPF run's graph, that graph, our tree on it and the
+    /// prefix routes it gave (ordered FIB only).
     edges: EdgeMetrics,
     graph: Graph,
     tree: Tree,
-    /// Routes computed but held back by ordered FIB installation, each set until its instant, in
-    /// order: a planned change arriving while an earlier one is held gets its own turn, so the
-    /// earlier one's routes still go in at theirs (at most [`MAX_HELD`]).
-    held: VecDeque<(Instant, Vec<Route>)>,
+    destinations: Vec<PrefixRoute>,
+    /// Route changes computed but held back by ordered FIB installation, ascending by instant: a
+    /// planned change arriving while an earlier one's are held gets its own turn, so the earlier
+    /// one's still go in at theirs (at most [`MAX_HELD`] per prefix).
+    held: VecDeque<Held>,
+    /// Installed, ascending by prefix (one route per prefix).
     routes: Vec<Route>,
     routes_changed: bool,
     auth_seq: u64,
@@ -139,6 +149,7 @@ impl Instance {
             edges: EdgeMetrics::new(),
             graph: Graph::default(),
             tree: Tree::default(),
+            destinations: Vec::new(),
             held: VecDeque::new(),
             routes: Vec::new(),
             routes_changed: false,
@@ -768,8 +779,9 @@ impl Instance {
         self.stats.spf_runs += 1;
         let graph = Graph::from_links(self.lsdb.live_links(now));
         let tree = graph.shortest_paths(self.config.router_id);
+        let destinations = tree.routes(self.lsdb.live_prefixes(now));
         let mut routes = Vec::new();
-        for r in tree.routes(self.lsdb.live_prefixes(now)) {
+        for r in &destinations {
             let Some(hop) = r.first_hop else {
                 continue; // our own prefixes
             };
@@ -790,57 +802,124 @@ impl Instance {
                 });
             }
         }
+        if !self.config.ordered_fib {
+            self.install(routes);
+            return;
+        }
         // The topology is kept only for ordered FIB installation.
-        let at = if self.config.ordered_fib {
-            let edges = graph.edge_metrics();
-            let at = self.install_at(&edges, &graph, &tree);
-            self.edges = edges;
-            self.graph = graph;
-            self.tree = tree;
-            at
-        } else {
-            None
-        };
-        match at {
-            Some(at) if at > now => {
-                let full = self.held.len() == MAX_HELD;
-                match self.held.back_mut() {
-                    // Our routes only change with the last held change: they share its turn.
-                    Some(last) if last.0 >= at || full => *last = (at, routes),
-                    _ => self.held.push_back((at, routes)),
-                }
-            }
-            _ => {
+        let edges = graph.edge_metrics();
+        let waits = self.install_at(&edges, &graph, &tree, &destinations);
+        self.edges = edges;
+        self.graph = graph;
+        self.tree = tree;
+        self.destinations = destinations;
+        match waits {
+            Some(waits) => self.hold(now, routes, &waits),
+            None => {
                 self.held.clear();
                 self.install(routes);
             }
         }
     }
 
-    /// When new routes may go in (RFC 6976 §5): for each planned link change whose link we use,
+    /// When new routes may go in (RFC 6976 §5), by prefix: for each planned link change whose
+    /// link our path to the prefix crosses (on the old topology for bad news, the new for good),
     /// counted from when the last Router-LSA making the change arrived here (neighbours differ by
     /// one link's delay, whatever else they heard meanwhile), the LONG_SPF_DELAY hold (by then
     /// every router has run SPF, whatever its back-off state) plus our rank × the per-rank delay;
-    /// the latest of these, and routes already held keep their turn. `None`: at once.
-    fn install_at(&self, edges: &EdgeMetrics, graph: &Graph, tree: &Tree) -> Option<Instant> {
-        let held = self.held.back().map(|(at, _)| *at);
-        // Unplanned (a failure): converge now (RFC 6976 §4).
+    /// the latest of these. A prefix crossing none goes in at once. `None`: an unplanned change
+    /// (a failure), everything converges now (RFC 6976 §4).
+    fn install_at(
+        &self,
+        edges: &EdgeMetrics,
+        graph: &Graph,
+        tree: &Tree,
+        destinations: &[PrefixRoute],
+    ) -> Option<BTreeMap<Prefix, Instant>> {
         let changes = ofib::planned_changes(&self.edges, edges)?;
         let t = &self.config.timers;
-        let wait = |change: &ofib::LinkChange| {
-            let (on, from_us) = match change.news {
-                News::Bad => (&self.graph, &self.tree),
-                News::Good => (graph, tree),
+        let mut waits = BTreeMap::new();
+        for change in &changes {
+            let (on, from_us, prefixes) = match change.news {
+                News::Bad => (&self.graph, &self.tree, &self.destinations[..]),
+                News::Good => (graph, tree, destinations),
             };
             let learnt = change
                 .directions
                 .iter()
                 .filter_map(|&(from, _)| self.router_lsa_installed(from))
-                .max()?;
-            ofib::rank(on, from_us, change, self.config.router_id)
-                .map(|r| learnt + t.long_spf_delay + t.ofib_rank_delay * r.min(t.ofib_max_rank))
-        };
-        changes.iter().filter_map(wait).max().max(held)
+                .max();
+            let Some((learnt, rank)) =
+                learnt.zip(ofib::rank(on, from_us, change, self.config.router_id))
+            else {
+                continue;
+            };
+            let wait = learnt + t.long_spf_delay + t.ofib_rank_delay * rank.min(t.ofib_max_rank);
+            let across = ofib::destinations_across(on, from_us, change);
+            for p in prefixes {
+                if across.binary_search(&p.router).is_ok() {
+                    let at = waits.entry(p.prefix).or_insert(wait);
+                    *at = (*at).max(wait);
+                }
+            }
+        }
+        Some(waits)
+    }
+
+    /// Schedules the move to `routes` (ascending by prefix), each prefix's change at its wait
+    /// (at once without one) and after the changes of that prefix already held.
+    fn hold(&mut self, now: Instant, routes: Vec<Route>, waits: &BTreeMap<Prefix, Instant>) {
+        // Where each prefix's route stands once everything held has gone in.
+        let mut latest: BTreeMap<Prefix, Option<Route>> =
+            self.routes.iter().map(|r| (r.prefix, Some(*r))).collect();
+        let mut last_held: BTreeMap<Prefix, (Instant, usize)> = BTreeMap::new();
+        for h in &self.held {
+            latest.insert(h.prefix, h.route);
+            let count = last_held.get(&h.prefix).map_or(0, |&(_, n)| n);
+            last_held.insert(h.prefix, (h.at, count + 1));
+        }
+        let targets = routes.iter().map(|r| (r.prefix, Some(*r)));
+        let gone = latest
+            .iter()
+            .filter(|(p, r)| r.is_some() && routes.binary_search_by_key(*p, |r| r.prefix).is_err())
+            .map(|(&p, _)| (p, None));
+        let changed: Vec<(Prefix, Option<Route>)> = targets
+            .filter(|(p, r)| latest.get(p).copied().flatten() != *r)
+            .chain(gone)
+            .collect();
+        for (prefix, route) in changed {
+            let wait = waits.get(&prefix).copied().unwrap_or(now);
+            match last_held.get(&prefix) {
+                None if wait <= now => self.set_route(prefix, route),
+                None => self.push_held(Held {
+                    at: wait,
+                    prefix,
+                    route,
+                }),
+                Some(&(last, count)) if count >= MAX_HELD => {
+                    // Shares the turn of that prefix's last held change.
+                    if let Some(h) = self.held.iter_mut().rev().find(|h| h.prefix == prefix) {
+                        *h = Held {
+                            at: last.max(wait),
+                            prefix,
+                            route,
+                        };
+                    }
+                    self.held.make_contiguous().sort_by_key(|h| h.at);
+                }
+                Some(&(last, _)) => self.push_held(Held {
+                    at: last.max(wait),
+                    prefix,
+                    route,
+                }),
+            }
+        }
+    }
+
+    /// Queues `held` after every change due no later than it.
+    fn push_held(&mut self, held: Held) {
+        let at = self.held.partition_point(|h| h.at <= held.at);
+        self.held.insert(at, held);
     }
 
     /// When the newest Router-LSA of `router` was installed here.
@@ -857,6 +936,20 @@ impl Instance {
             self.routes = routes;
             self.routes_changed = true;
         }
+    }
+
+    /// Installs `route` for `prefix` (`None`: removes it).
+    fn set_route(&mut self, prefix: Prefix, route: Option<Route>) {
+        let at = self.routes.binary_search_by_key(&prefix, |r| r.prefix);
+        match (at, route) {
+            (Ok(at), Some(r)) if self.routes[at] != r => self.routes[at] = r,
+            (Ok(at), None) => {
+                self.routes.remove(at);
+            }
+            (Err(at), Some(r)) => self.routes.insert(at, r),
+            _ => return,
+        }
+        self.routes_changed = true;
     }
 
     /// When own LSA `key`, installed as `e`, is due for refresh: at LSRefreshTime (RFC 2328
@@ -919,8 +1012,8 @@ impl Instance {
         if let Some(due) = self.backoff.next() {
             at(due);
         }
-        if let Some((due, _)) = self.held.front() {
-            at(*due);
+        if let Some(h) = self.held.front() {
+            at(h.at);
         }
         for (key, own) in &self.own {
             if let (true, Some(last)) = (own.pending, own.last) {
@@ -1007,10 +1100,9 @@ impl Instance {
         if self.backoff.expire(now) {
             self.run_spf(now);
         }
-        while self.held.front().is_some_and(|(at, _)| *at <= now) {
-            if let Some((_, routes)) = self.held.pop_front() {
-                self.install(routes);
-            }
+        while let Some(h) = self.held.front().copied().filter(|h| h.at <= now) {
+            self.held.pop_front();
+            self.set_route(h.prefix, h.route);
         }
         self.finish(now);
     }

@@ -38,7 +38,8 @@ pub struct LinkChange {
 /// normal cost is an unplanned failure: `None`, routes go in at once (RFC 6976 §4: oFIB is for
 /// non-urgent changes). Several links may change in one SPF run when planned changes elsewhere fall
 /// within one SPF back-off delay; another router may see them in separate runs, so each is ordered
-/// on its own and the routes wait for the latest (RFC 6976 covers a single change; docs/ospf.md).
+/// on its own and each route waits for the changes its path crosses ([`destinations_across`];
+/// RFC 6976 covers a single change; docs/ospf.md).
 pub fn planned_changes(old: &[(Link, u32)], new: &[(Link, u32)]) -> Option<Vec<LinkChange>> {
     let mut changes: Vec<LinkChange> = Vec::new();
     let mut note = |(a, b): (RouterId, RouterId), news: News| {
@@ -91,59 +92,90 @@ fn seek(list: &[(Link, u32)], at: &mut usize, key: Link) -> Option<u32> {
     list.get(*at).filter(|(k, _)| *k == key).map(|(_, m)| *m)
 }
 
-/// Our rank for `change` on `graph` (the old topology for bad news, the new for good news; `tree`
-/// is our shortest-path tree on it), or
-/// `None` when none of our shortest paths crosses the changed link (our routes do not change: no
-/// need to wait).
-pub fn rank(graph: &Graph, tree: &Tree, change: &LinkChange, me: RouterId) -> Option<u32> {
-    let me = graph.position(me)?;
-    // A router uses a → b when it has a shortest path to b through it.
-    let uses =
-        |to_a: u32, ab: u32, to_b: u32| to_a != UNREACHABLE && to_a.saturating_add(ab) == to_b;
-    change.directions.iter().find_map(|&(a_id, b_id)| {
+/// A router with distance `to_a` to `a` uses `a → b` (metric `ab`) when it has a shortest path
+/// to `b` through it.
+fn uses(to_a: u32, ab: u32, to_b: u32) -> bool {
+    to_a != UNREACHABLE && to_a.saturating_add(ab) == to_b
+}
+
+/// The directions of `change` on `graph` that we use (our `tree` on it tells): positions of the
+/// ends and the metric.
+fn used_directions<'a>(
+    graph: &'a Graph,
+    tree: &'a Tree,
+    change: &'a LinkChange,
+) -> impl Iterator<Item = (RouterId, usize, RouterId, usize, u32)> + 'a {
+    let from_me = |r| tree.distance(r).unwrap_or(UNREACHABLE);
+    change.directions.iter().filter_map(move |&(a_id, b_id)| {
         let (a, b) = (graph.position(a_id)?, graph.position(b_id)?);
         let ab = graph
             .out_edges(a)
             .filter(|&(to, _)| to == b)
             .map(|(_, m)| m)
             .min()?;
-        // Our own tree tells whether we are a user, before anyone else's distances are computed.
-        let from_me = |r| tree.distance(r).unwrap_or(UNREACHABLE);
-        if !uses(from_me(a_id), ab, from_me(b_id)) {
-            return None;
-        }
-        let to_a = graph.distances_to(a);
-        let to_b = graph.distances_to(b);
-        let users: Vec<bool> = (0..to_a.len())
-            .map(|r| uses(to_a[r], ab, to_b[r]))
-            .collect();
-        let mut order: Vec<usize> = (0..users.len()).filter(|&r| users[r]).collect();
-        order.sort_by_key(|&r| to_a[r]);
-        // The next hops of r towards a that are users too: r's parents in the reverse DAG.
-        let (users, to_a) = (&users, &to_a);
-        let parents = move |r: usize| {
-            graph
-                .out_edges(r)
-                .filter(move |&(n, m)| users[n] && m.saturating_add(to_a[n]) == to_a[r])
-                .map(|(n, _)| n)
-        };
-        let mut level = vec![0u32; users.len()];
-        match change.news {
-            News::Bad => {
-                for &r in order.iter().rev().filter(|&&r| r != a) {
-                    for n in parents(r) {
-                        level[n] = level[n].max(level[r] + 1);
-                    }
-                }
-            }
-            News::Good => {
-                for &r in order.iter().filter(|&&r| r != a) {
-                    level[r] = parents(r).map(|n| level[n] + 1).max().unwrap_or(0);
-                }
-            }
-        }
-        Some(level[me])
+        uses(from_me(a_id), ab, from_me(b_id)).then_some((a_id, a, b_id, b, ab))
     })
+}
+
+/// Our rank for `change` on `graph` (the old topology for bad news, the new for good news; `tree`
+/// is our shortest-path tree on it), or `None` when none of our shortest paths crosses the changed
+/// link (our routes do not change: no need to wait).
+pub fn rank(graph: &Graph, tree: &Tree, change: &LinkChange, me: RouterId) -> Option<u32> {
+    let me = graph.position(me)?;
+    let (_, a, _, b, ab) = used_directions(graph, tree, change).next()?;
+    let to_a = graph.distances_to(a);
+    let to_b = graph.distances_to(b);
+    let users: Vec<bool> = (0..to_a.len())
+        .map(|r| uses(to_a[r], ab, to_b[r]))
+        .collect();
+    let mut order: Vec<usize> = (0..users.len()).filter(|&r| users[r]).collect();
+    order.sort_by_key(|&r| to_a[r]);
+    // The next hops of r towards a that are users too: r's parents in the reverse DAG.
+    let (users, to_a) = (&users, &to_a);
+    let parents = move |r: usize| {
+        graph
+            .out_edges(r)
+            .filter(move |&(n, m)| users[n] && m.saturating_add(to_a[n]) == to_a[r])
+            .map(|(n, _)| n)
+    };
+    let mut level = vec![0u32; users.len()];
+    match change.news {
+        News::Bad => {
+            for &r in order.iter().rev().filter(|&&r| r != a) {
+                for n in parents(r) {
+                    level[n] = level[n].max(level[r] + 1);
+                }
+            }
+        }
+        News::Good => {
+            for &r in order.iter().filter(|&&r| r != a) {
+                level[r] = parents(r).map(|n| level[n] + 1).max().unwrap_or(0);
+            }
+        }
+    }
+    Some(level[me])
+}
+
+/// The routers some shortest path of ours to which crosses `change`'s link on `graph` (`tree`:
+/// ours on it), ascending: the destinations whose routes the change moves. Each route waits for
+/// the changes it crosses only, so two changes seen in one SPF run keep their own orders where
+/// their users' destinations differ (RFC 6976 orders one change at a time; docs/ospf.md).
+pub fn destinations_across(graph: &Graph, tree: &Tree, change: &LinkChange) -> Vec<RouterId> {
+    let from_me = |r| tree.distance(r).unwrap_or(UNREACHABLE);
+    let mut across: Vec<RouterId> = used_directions(graph, tree, change)
+        .flat_map(|(a_id, _, b_id, _, ab)| {
+            let via = from_me(a_id).saturating_add(ab);
+            let from_b = graph.shortest_paths(b_id);
+            from_b
+                .distances()
+                .filter(|&(x, d)| via.saturating_add(d) == from_me(x))
+                .map(|(x, _)| x)
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    across.sort_unstable();
+    across.dedup();
+    across
 }
 
 #[cfg(test)]
@@ -221,6 +253,15 @@ mod tests {
             .map(|r| rank(&old, &old.shortest_paths(RouterId(r)), change, RouterId(r)))
             .collect();
         assert_eq!(ranks, vec![Some(0), Some(1), Some(2), None, None]);
+        // Routes to 4 cross it, and 3's to 5 too (3-4-5 costs 6, 3-2-1-5 7); 5 does not use it.
+        let across: Vec<_> = (1..=5)
+            .map(|r| destinations_across(&old, &old.shortest_paths(RouterId(r)), change))
+            .collect();
+        let ids = |ids: &[u32]| ids.iter().map(|&r| RouterId(r)).collect::<Vec<_>>();
+        assert_eq!(
+            across,
+            vec![ids(&[4]), ids(&[4]), ids(&[4, 5]), vec![], vec![]]
+        );
     }
 
     #[test]

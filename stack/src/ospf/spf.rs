@@ -358,6 +358,15 @@ impl Tree {
         self.reached(router).map(|at| self.dist[at])
     }
 
+    /// Every reachable router with its distance, ascending by Router ID.
+    pub fn distances(&self) -> impl Iterator<Item = (RouterId, u32)> + '_ {
+        self.ids
+            .iter()
+            .zip(&self.dist)
+            .filter(|(_, &d)| d != UNREACHABLE)
+            .map(|(&id, &d)| (id, d))
+    }
+
     /// The first hop towards `router` (`None` for the root and unreachable routers).
     pub fn first_hop(&self, router: RouterId) -> Option<FirstHop> {
         self.reached(router).and_then(|at| self.hop[at])
