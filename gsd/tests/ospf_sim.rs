@@ -132,7 +132,7 @@ fn a_reroute_counts_from_the_failures_detection() {
             };
             assert!(detected.contains(&at), "{mode:?}: {r:?}");
             assert!(rerouted.contains(&time), "{mode:?}: {r:?}");
-            assert!(r.path_at_end, "{mode:?}: {r:?}");
+            assert!(r.clear_at_end, "{mode:?}: {r:?}");
         }
     }
 }

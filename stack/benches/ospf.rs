@@ -3,7 +3,10 @@
 //! the first plane the slot shifts by the phasing factor 8), plus 3 ground stations on two
 //! satellites each. Measured: building the area graph from the Router-LSAs and running Dijkstra
 //! (`Graph::build` + `shortest_paths`), the same plus the prefix routes, and as a baseline a plain
-//! BinaryHeap Dijkstra over a prebuilt adjacency list of the same graph.
+//! BinaryHeap Dijkstra over a prebuilt adjacency list of the same graph. Then the ordered FIB's
+//! extra work for one planned change a router's routes cross (a station's in-plane link raised
+//! to MaxLinkMetric both ways): finding the change, the router's rank and the destinations whose
+//! routes cross it (`ofib::planned_changes`, `rank`, `destinations_across`).
 
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
@@ -13,6 +16,7 @@ use core::net::Ipv6Addr;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use stack::net::Prefix;
+use stack::ospf::ofib;
 use stack::ospf::packet::lsa::{
     IntraAreaPrefixLsa, Lsa, LsaBody, LsaHeader, LsaPrefix, LsaType, RouterFlags, RouterLink,
     RouterLinkType, RouterLsa,
@@ -152,5 +156,42 @@ fn spf(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, spf);
+fn ofib_one_change(c: &mut Criterion) {
+    let (n, edges) = edges();
+    let lsas = lsas(n, &edges);
+    let me = RouterId(n as u32); // station 2, on satellites (6, 0) and (7, 0)
+    let ends = [6 * PER_PLANE, 6 * PER_PLANE + 1].map(|s| RouterId(s as u32 + 1));
+    let mut raised = lsas.clone();
+    for lsa in &mut raised {
+        if let LsaBody::Router(body) = &mut lsa.body {
+            for link in &mut body.links {
+                let (from, to) = (lsa.header.adv_router, link.neighbor_router_id);
+                if [from, to] == ends || [to, from] == ends {
+                    link.metric = 0xFFFF;
+                }
+            }
+        }
+    }
+    let (old, new) = (Graph::build(&lsas), Graph::build(&raised));
+    let (old_edges, new_edges) = (old.edge_metrics(), new.edge_metrics());
+    let tree = old.shortest_paths(me);
+    let order = || {
+        let changes = ofib::planned_changes(black_box(&old_edges), black_box(&new_edges))?;
+        let change = changes.first()?;
+        Some((
+            ofib::rank(&old, &tree, change, me)?,
+            ofib::destinations_across(&old, &tree, change),
+        ))
+    };
+    let (_, across) = order().expect("the station uses the raised link");
+    assert!(across.len() > 1, "{across:?}");
+    let mut group = c.benchmark_group("ofib_192_routers");
+    group.bench_function("change_rank_and_destinations", |b| b.iter(order));
+    group.bench_function("graph_and_dijkstra", |b| {
+        b.iter(|| Graph::build(black_box(&lsas)).shortest_paths(me))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, spf, ofib_one_change);
 criterion_main!(benches);

@@ -57,7 +57,7 @@ impl RunReport {
 }
 
 /// One unplanned failure: when the probe flow delivered again, when the routers noticed, and
-/// whether the flow still had a path once they had reacted.
+/// whether the flow still kept off the failed link once they had reacted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Reroute {
     /// From the cut to the arrival of the first probe sent after it (`None`: none within three
@@ -70,17 +70,19 @@ pub struct Reroute {
     /// From the cut to the arrival of the first probe sent at or after the detection (`None`:
     /// not detected, or no such probe arrived within three minutes).
     pub after_detection: Option<Duration>,
-    /// Whether the flow had a path through the tables three minutes after the cut.
-    pub path_at_end: bool,
+    /// Whether, three minutes after the cut, the flow's forwarding no longer crosses the failed
+    /// link (as far as it goes: later changes elsewhere may break it, which with default timers
+    /// they often do, and that is not this failure's reroute).
+    pub clear_at_end: bool,
 }
 
 impl Reroute {
     /// The reroute time: the failure has been detected and a probe sent after that arrives, and
-    /// the flow still has a path at the end of the wait. A flow a planned change elsewhere moved
+    /// the flow is still forwarded clear of the failed link at the end of the wait. A flow a planned change elsewhere moved
     /// off the failed link before the routers noticed the failure counts from the detection:
     /// its early recovery says nothing about failure handling.
     pub fn time(&self) -> Option<Duration> {
-        self.after_detection.filter(|_| self.path_at_end)
+        self.after_detection.filter(|_| self.clear_at_end)
     }
 
     /// Whether the flow delivered again before the failure was detected (another change gave it
@@ -152,7 +154,7 @@ pub fn run(
 /// network started a warm-up before it, cutting the middle ISL of the path of probe flow
 /// `i mod flows` (or the next flow with a path; if none has one, 10 s later); when a probe sent
 /// after the cut first arrives, when an end of the link first dropped the adjacency, when a
-/// probe sent after that arrives, and whether the flow still has a path three minutes on.
+/// probe sent after that arrives, and whether the flow still keeps off the link three minutes on.
 /// A failure that finds no flow with a path before the plan ends is left out.
 pub fn reroute_times(
     plan: &ContactPlan,
@@ -212,7 +214,7 @@ pub fn reroute_times(
                 delivered: delivered.or(after_detection),
                 detected: detected_at.map(since_cut),
                 after_detection,
-                path_at_end: net.path(f.src, f.dst).is_some(),
+                clear_at_end: !net.forwards_over(f.src, f.dst, link),
             })
         })
         .collect()

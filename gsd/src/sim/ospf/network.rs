@@ -822,18 +822,36 @@ impl<'p> Network<'p> {
     /// The links a packet from `src` to `dst` would take now through the tables and the links up,
     /// or `None` when it would not arrive.
     pub fn path(&self, src: usize, dst: usize) -> Option<Vec<usize>> {
+        let (links, arrives) = self.walk(src, dst);
+        arrives.then_some(links)
+    }
+
+    /// Whether a packet from `src` to `dst` would now be forwarded onto `link`, wherever else it
+    /// goes (or fails to).
+    pub fn forwards_over(&self, src: usize, dst: usize, link: usize) -> bool {
+        self.walk(src, dst).0.contains(&link)
+    }
+
+    /// The links a packet from `src` to `dst` is forwarded onto now through the tables, up to
+    /// the first one down (included) or the hop limit, and whether it arrives.
+    fn walk(&self, src: usize, dst: usize) -> (Vec<usize>, bool) {
         let mut at = src;
         let mut links = Vec::new();
         while at != dst {
-            let iface = self.tables[at][dst]?;
-            let l = self.iface_link[at][iface.0 as usize];
-            if !self.up[l] || links.len() >= usize::from(HOP_LIMIT) {
-                return None;
+            let Some(iface) = self.tables[at][dst] else {
+                return (links, false);
+            };
+            if links.len() >= usize::from(HOP_LIMIT) {
+                return (links, false);
             }
+            let l = self.iface_link[at][iface.0 as usize];
             links.push(l);
+            if !self.up[l] {
+                return (links, false);
+            }
             at = self.peer(l, at).0;
         }
-        Some(links)
+        (links, true)
     }
 
     /// Pairs of physically connected nodes between which forwarding does not arrive now.
