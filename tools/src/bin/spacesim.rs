@@ -162,6 +162,10 @@ enum Command {
         /// follow), to replay one stretch of a longer run.
         #[arg(long, default_value_t = 0.0)]
         start: f64,
+        /// Plan the antennas and contacts over this many hours (plus the warm-up) from 0 when
+        /// longer than the run, so that a replayed window has the contacts of that longer run.
+        #[arg(long, default_value_t = 0.0)]
+        plan_hours: f64,
     },
 }
 
@@ -224,7 +228,8 @@ fn main() -> ExitCode {
             failures,
             mode,
             start,
-        } => ospf(hours, failures, mode.as_deref(), start),
+            plan_hours,
+        } => ospf(hours, failures, mode.as_deref(), start, plan_hours),
         Command::Cop1Goodput {
             rate_bps,
             frames,
@@ -633,11 +638,13 @@ fn run_kernel_peer(
     Ok(began)
 }
 
-fn ospf(hours: f64, failures: usize, only: Option<&str>, start: f64) -> ExitCode {
+fn ospf(hours: f64, failures: usize, only: Option<&str>, start: f64, plan_hours: f64) -> ExitCode {
     use gsd::sim::ospf::{reroute_times, run, LinkKind, Mode, Scenario};
     let started = std::time::Instant::now();
     let scenario = match Scenario::reference(hours) {
-        Ok(s) => s.starting_at(start),
+        Ok(s) => s
+            .starting_at(start)
+            .planned_over(300.0 + plan_hours * 3600.0),
         Err(e) => {
             eprintln!("spacesim: {e}");
             return ExitCode::FAILURE;
@@ -658,8 +665,9 @@ fn ospf(hours: f64, failures: usize, only: Option<&str>, start: f64) -> ExitCode
         )
     });
     println!(
-        "contact plan: {hours} h + 5 min warm-up from {start} s, links (changes): in-plane {:?}, \
-         cross-plane {:?}, ground {:?}; built in {:.1} s",
+        "contact plan over {:.0} s: {hours} h + 5 min warm-up from {start} s, links (changes): \
+         in-plane {:?}, cross-plane {:?}, ground {:?}; built in {:.1} s",
+        scenario.duration_s,
         kinds[0],
         kinds[1],
         kinds[2],

@@ -115,7 +115,7 @@ fn config(scenario: &Scenario, mode: Mode, start_s: f64) -> NetworkConfig {
 }
 
 /// The network of `plan` in `mode`, started at the scenario's `start_s` and warmed up, then run
-/// to the end of the plan; `check` sees the network every `check_every_s` of the measured part.
+/// to its `end_s`; `check` sees the network every `check_every_s` of the measured part.
 pub fn run(
     plan: &ContactPlan,
     scenario: &Scenario,
@@ -127,8 +127,8 @@ pub fn run(
     let mut t = scenario.start_s + scenario.warmup_s;
     net.run_until(t);
     let before = net.flood();
-    while t < plan.duration_s {
-        t = (t + check_every_s).min(plan.duration_s);
+    while t < scenario.end_s {
+        t = (t + check_every_s).min(scenario.end_s);
         net.run_until(t);
         check(&net);
     }
@@ -143,7 +143,7 @@ pub fn run(
             lsu_octets: after.lsu_octets - before.lsu_octets,
             lsas: after.lsas - before.lsas,
         },
-        measured_s: plan.duration_s - scenario.start_s - scenario.warmup_s,
+        measured_s: scenario.end_s - scenario.start_s - scenario.warmup_s,
         stalls: net.stalls(),
         crowded: net.crowded(),
         bursts: net.loss_bursts().to_vec(),
@@ -163,7 +163,7 @@ pub fn reroute_times(
     failures: usize,
 ) -> Vec<Reroute> {
     let flows = scenario.flows();
-    let span = plan.duration_s - scenario.start_s - scenario.warmup_s - REROUTE_WAIT_S;
+    let span = scenario.end_s - scenario.start_s - scenario.warmup_s - REROUTE_WAIT_S;
     (0..failures)
         .filter_map(|i| {
             let start = scenario.start_s + span * i as f64 / failures as f64;
@@ -183,7 +183,7 @@ pub fn reroute_times(
                 let found = (0..flows.len()).find_map(|k| victim(&net, (i + k) % flows.len()));
                 match found {
                     Some(found) => break found,
-                    None if at + PATH_STEP_S + REROUTE_WAIT_S > plan.duration_s => return None,
+                    None if at + PATH_STEP_S + REROUTE_WAIT_S > scenario.end_s => return None,
                     None => {
                         at += PATH_STEP_S;
                         net.run_until(at);

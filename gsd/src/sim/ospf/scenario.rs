@@ -33,6 +33,9 @@ pub struct Scenario {
     pub duration_s: f64,
     /// The routers start this far into the plan, seconds (0 unless a window is replayed).
     pub start_s: f64,
+    /// The run ends this far into the plan, seconds (its end unless a window of a longer plan is
+    /// replayed).
+    pub end_s: f64,
     /// The first seconds of the plan let the network form; nothing is measured in them.
     pub warmup_s: f64,
     /// Ephemeris and link sampling step, seconds.
@@ -77,6 +80,7 @@ impl Scenario {
             ground,
             duration_s,
             start_s: 0.0,
+            end_s: duration_s,
             warmup_s: 300.0,
             step_s: 10.0,
             rules: IslRules::default(),
@@ -90,7 +94,16 @@ impl Scenario {
     /// as much: the measured part keeps its length), to replay one stretch of a long run.
     pub fn starting_at(mut self, start_s: f64) -> Self {
         self.duration_s += start_s - self.start_s;
+        self.end_s += start_s - self.start_s;
         self.start_s = start_s;
+        self
+    }
+
+    /// The same run in a plan (antenna schedule, contacts) of at least `duration_s`, so that a
+    /// replayed window sees exactly the contacts a longer run did: the schedule depends on its
+    /// horizon.
+    pub fn planned_over(mut self, duration_s: f64) -> Self {
+        self.duration_s = self.duration_s.max(duration_s);
         self
     }
 
