@@ -6,8 +6,19 @@ mod ospf_common;
 
 use core::time::Duration;
 
-use ospf_common::{walker_grid, Net};
+use ospf_common::{walker_grid, Link, Net};
 use stack::net::IfaceId;
+use stack::time::Instant;
+
+/// Tells both ends of `link` that it comes up (`up`) or goes at `at`.
+fn predict(net: &mut Net, link: Link, at: Instant, up: bool) {
+    for (node, iface) in [link.a, link.b] {
+        let now = net.now;
+        net.nodes[node]
+            .handle_predicted_link_change(now, IfaceId(iface), at, up)
+            .unwrap();
+    }
+}
 
 /// For each link of the grid in turn, a fresh converged network with `ordered_fib` told of the
 /// link's loss 30 s ahead (and, with `then`, of the loss of the link half the list on that much later: a second
@@ -25,12 +36,7 @@ fn broken_during_raises(ordered_fib: bool, then: Option<Duration>) -> Vec<usize>
             let link = net.links[i];
             let second = then.map(|d| (net.links[(i + edges.len() / 2) % edges.len()], at + d));
             for (link, at) in [(link, at)].into_iter().chain(second) {
-                for (node, iface) in [link.a, link.b] {
-                    let now = net.now;
-                    net.nodes[node]
-                        .handle_predicted_link_change(now, IfaceId(iface), at, false)
-                        .unwrap();
-                }
+                predict(&mut net, link, at, false);
             }
             let mut worst = 0;
             net.run_until_with(at - Duration::from_secs(1), |net| {
@@ -78,11 +84,52 @@ fn a_second_planned_change_while_routes_are_held_keeps_the_first_ones_order() {
 fn two_planned_changes_seen_in_one_spf_run_keep_each_ones_order() {
     // Raised together or within one SPF back-off delay: most routers see both in one run, and
     // each route must follow the order of the change it crosses.
-    for gap_ms in [0, 30, 100] {
+    for gap_ms in [0, 60, 150] {
         let ordered = broken_during_raises(true, Some(Duration::from_millis(gap_ms)));
         assert!(
             ordered.iter().all(|&w| w == 0),
             "second raise {gap_ms} ms later broke forwarding: {ordered:?}"
+        );
+    }
+}
+
+/// For each link of the grid in turn, down in a converged network, then predicted to come up
+/// 30 s on, and the link half the list on predicted to go so that its raise comes `gap` after
+/// the gain: the most pairs broken at one instant from the gain to just before the loss.
+fn broken_during_gain_then_raise(gap: Duration) -> Vec<usize> {
+    let (n, edges) = walker_grid(3, 4);
+    (0..edges.len())
+        .map(|i| {
+            let mut net = Net::new(n, &edges, |c| c.ordered_fib = true);
+            net.delay = Duration::from_millis(10);
+            net.set_link(i, false, true);
+            net.run_for(Duration::from_secs(60));
+            assert_eq!(net.broken_pairs(), 0, "not converged without link {i}");
+            let gain = net.now + Duration::from_secs(30);
+            let lead = net.nodes[0].config().timers.predicted_lead;
+            let (link, other) = (net.links[i], net.links[(i + edges.len() / 2) % edges.len()]);
+            predict(&mut net, link, gain, true);
+            predict(&mut net, other, gain + lead + gap, false);
+            net.run_until(gain - Duration::from_millis(1));
+            net.links[i].up = true;
+            let mut worst = 0;
+            net.run_until_with(gain + lead + gap - Duration::from_secs(1), |net| {
+                worst = worst.max(net.broken_pairs());
+            });
+            worst
+        })
+        .collect()
+}
+
+#[test]
+fn a_raise_soon_after_a_gain_goes_in_after_it() {
+    // Further apart than INITIAL_SPF_DELAY, closer than the gain's ranks: most routers see both
+    // in one SPF run, some in two.
+    for gap_ms in [0, 60, 80, 150, 400] {
+        let broken = broken_during_gain_then_raise(Duration::from_millis(gap_ms));
+        assert!(
+            broken.iter().all(|&w| w == 0),
+            "raise {gap_ms} ms after the gain broke forwarding: {broken:?}"
         );
     }
 }

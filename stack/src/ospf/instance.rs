@@ -86,6 +86,14 @@ pub struct OspfStats {
     pub spf_runs: u64,
 }
 
+/// An area graph with our shortest-path tree on it and the prefix routes that gives.
+#[derive(Debug, Clone, Default)]
+struct Topology {
+    graph: Graph,
+    tree: Tree,
+    destinations: Vec<PrefixRoute>,
+}
+
 /// A route change held back by the ordered FIB until its instant (`None`: the route goes).
 #[derive(Debug, Clone, Copy)]
 struct Held {
@@ -114,12 +122,10 @@ pub struct Instance {
     transmit: VecDeque<OspfTransmit>,
     own: BTreeMap<DbKey, Own>,
     backoff: SpfBackoff,
-    /// The directed links of the last SPF run's graph, that graph, our tree on it and the
-    /// prefix routes it gave (ordered FIB only).
+    /// The directed links of the last SPF run's graph and what SPF made of it (ordered FIB
+    /// only).
     edges: EdgeMetrics,
-    graph: Graph,
-    tree: Tree,
-    destinations: Vec<PrefixRoute>,
+    topology: Topology,
     /// Route changes computed but held back by ordered FIB installation, ascending by instant: a
     /// planned change arriving while an earlier one's are held gets its own turn, so the earlier
     /// one's still go in at theirs (at most [`MAX_HELD`] per prefix).
@@ -147,9 +153,7 @@ impl Instance {
             own: BTreeMap::new(),
             backoff: SpfBackoff::default(),
             edges: EdgeMetrics::new(),
-            graph: Graph::default(),
-            tree: Tree::default(),
-            destinations: Vec::new(),
+            topology: Topology::default(),
             held: VecDeque::new(),
             routes: Vec::new(),
             routes_changed: false,
@@ -778,10 +782,68 @@ impl Instance {
     fn run_spf(&mut self, now: Instant) {
         self.stats.spf_runs += 1;
         let graph = Graph::from_links(self.lsdb.live_links(now));
+        let new = self.topology_of(graph, now);
+        let routes = self.routes_of(&new.destinations);
+        if !self.config.ordered_fib {
+            self.install(routes);
+            return;
+        }
+        // The topology is kept only for ordered FIB installation.
+        let edges = new.graph.edge_metrics();
+        let changes = ofib::planned_changes(&self.edges, &edges);
+        self.edges = edges;
+        let old = core::mem::replace(&mut self.topology, new);
+        let Some(changes) = changes else {
+            // Unplanned (a failure): converge now (RFC 6976 §4).
+            self.held.clear();
+            self.install(routes);
+            return;
+        };
+        // Several planned changes in one run go in one after the other, each through the topology
+        // with it and the earlier ones applied (RFC 6976 orders one change at a time).
+        let learnt: Vec<Option<Instant>> = changes.iter().map(|c| self.learnt(c)).collect();
+        let changes = ofib::sequence(changes, &learnt, self.config.timers.initial_spf_delay);
+        let mut before = old;
+        for (k, change) in changes.iter().enumerate() {
+            let later: Vec<(RouterId, RouterId)> = changes[k + 1..]
+                .iter()
+                .flat_map(|c| c.directions.iter().copied())
+                .collect();
+            let after = (!later.is_empty()).then(|| {
+                let graph =
+                    Graph::blend(&before.graph, &self.topology.graph, |d| later.contains(&d));
+                self.topology_of(graph, now)
+            });
+            let waits = self.install_at(change, &before, after.as_ref().unwrap_or(&self.topology));
+            let stage = match &after {
+                Some(t) => self.routes_of(&t.destinations),
+                None => routes.clone(),
+            };
+            self.hold(now, stage, &waits);
+            if let Some(after) = after {
+                before = after;
+            }
+        }
+        if changes.is_empty() {
+            self.hold(now, routes, &BTreeMap::new());
+        }
+    }
+
+    /// SPF on `graph`: our tree and the prefix routes.
+    fn topology_of(&self, graph: Graph, now: Instant) -> Topology {
         let tree = graph.shortest_paths(self.config.router_id);
         let destinations = tree.routes(self.lsdb.live_prefixes(now));
+        Topology {
+            graph,
+            tree,
+            destinations,
+        }
+    }
+
+    /// The routes to `destinations` through our Full neighbours.
+    fn routes_of(&self, destinations: &[PrefixRoute]) -> Vec<Route> {
         let mut routes = Vec::new();
-        for r in &destinations {
+        for r in destinations {
             let Some(hop) = r.first_hop else {
                 continue; // our own prefixes
             };
@@ -802,68 +864,46 @@ impl Instance {
                 });
             }
         }
-        if !self.config.ordered_fib {
-            self.install(routes);
-            return;
-        }
-        // The topology is kept only for ordered FIB installation.
-        let edges = graph.edge_metrics();
-        let waits = self.install_at(&edges, &graph, &tree, &destinations);
-        self.edges = edges;
-        self.graph = graph;
-        self.tree = tree;
-        self.destinations = destinations;
-        match waits {
-            Some(waits) => self.hold(now, routes, &waits),
-            None => {
-                self.held.clear();
-                self.install(routes);
-            }
-        }
+        routes
     }
 
-    /// When new routes may go in (RFC 6976 §5), by prefix: for each planned link change whose
-    /// link our path to the prefix crosses (on the old topology for bad news, the new for good),
-    /// counted from when the last Router-LSA making the change arrived here (neighbours differ by
-    /// one link's delay, whatever else they heard meanwhile), the LONG_SPF_DELAY hold (by then
-    /// every router has run SPF, whatever its back-off state) plus our rank × the per-rank delay;
-    /// the latest of these. A prefix crossing none goes in at once. `None`: an unplanned change
-    /// (a failure), everything converges now (RFC 6976 §4).
+    /// When the last Router-LSA making `change` arrived here.
+    fn learnt(&self, change: &ofib::LinkChange) -> Option<Instant> {
+        change
+            .directions
+            .iter()
+            .filter_map(|&(from, _)| self.router_lsa_installed(from))
+            .max()
+    }
+
+    /// When the routes `change` moves (from `before` to `after`) may go in (RFC 6976 §5), by
+    /// prefix: if our path to the prefix crosses the link (on the old topology for bad news, the
+    /// new for good), counted from when the last Router-LSA making the change arrived here
+    /// (neighbours differ by one link's delay, whatever else they heard meanwhile), the
+    /// LONG_SPF_DELAY hold (by then every router has run SPF, whatever its back-off state) plus
+    /// our rank × the per-rank delay. A prefix not crossing it goes in at once.
     fn install_at(
         &self,
-        edges: &EdgeMetrics,
-        graph: &Graph,
-        tree: &Tree,
-        destinations: &[PrefixRoute],
-    ) -> Option<BTreeMap<Prefix, Instant>> {
-        let changes = ofib::planned_changes(&self.edges, edges)?;
+        change: &ofib::LinkChange,
+        before: &Topology,
+        after: &Topology,
+    ) -> BTreeMap<Prefix, Instant> {
         let t = &self.config.timers;
-        let mut waits = BTreeMap::new();
-        for change in &changes {
-            let (on, from_us, prefixes) = match change.news {
-                News::Bad => (&self.graph, &self.tree, &self.destinations[..]),
-                News::Good => (graph, tree, destinations),
-            };
-            let learnt = change
-                .directions
-                .iter()
-                .filter_map(|&(from, _)| self.router_lsa_installed(from))
-                .max();
-            let Some((learnt, rank)) =
-                learnt.zip(ofib::rank(on, from_us, change, self.config.router_id))
-            else {
-                continue;
-            };
-            let wait = learnt + t.long_spf_delay + t.ofib_rank_delay * rank.min(t.ofib_max_rank);
-            let across = ofib::destinations_across(on, from_us, change);
-            for p in prefixes {
-                if across.binary_search(&p.router).is_ok() {
-                    let at = waits.entry(p.prefix).or_insert(wait);
-                    *at = (*at).max(wait);
-                }
-            }
-        }
-        Some(waits)
+        let on = match change.news {
+            News::Bad => before,
+            News::Good => after,
+        };
+        let rank = ofib::rank(&on.graph, &on.tree, change, self.config.router_id);
+        let Some((learnt, rank)) = self.learnt(change).zip(rank) else {
+            return BTreeMap::new();
+        };
+        let wait = learnt + t.long_spf_delay + t.ofib_rank_delay * rank.min(t.ofib_max_rank);
+        let across = ofib::destinations_across(&on.graph, &on.tree, change);
+        on.destinations
+            .iter()
+            .filter(|p| across.binary_search(&p.router).is_ok())
+            .map(|p| (p.prefix, wait))
+            .collect()
     }
 
     /// Schedules the move to `routes` (ascending by prefix), each prefix's change at its wait

@@ -11,9 +11,12 @@
 //! on the new topology. Equal-cost alternatives are all followed (the height of a DAG, not of one
 //! tree), so the order holds whichever tie each router picks.
 
+use core::time::Duration;
+
 use super::instance::MAX_LINK_METRIC;
 use super::spf::{Graph, Tree, UNREACHABLE};
 use super::RouterId;
+use crate::time::Instant;
 
 /// Which way a link changed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -178,6 +181,35 @@ pub fn destinations_across(graph: &Graph, tree: &Tree, change: &LinkChange) -> V
     across
 }
 
+/// The order in which to install several planned changes seen in one SPF run (`learnt`: when
+/// each one's last Router-LSA arrived): by arrival, as a router that saw them in separate runs
+/// orders them; but changes that arrived within `together` (INITIAL_SPF_DELAY) of each other
+/// may have arrived the other way round elsewhere, and a router in QUIET saw them in one run:
+/// among them the lowest link goes first, an order every such router agrees on.
+pub fn sequence(
+    changes: Vec<LinkChange>,
+    learnt: &[Option<Instant>],
+    together: Duration,
+) -> Vec<LinkChange> {
+    let mut keyed: Vec<(Option<Instant>, LinkChange)> =
+        learnt.iter().copied().zip(changes).collect();
+    keyed.sort_by_key(|(at, _)| *at);
+    let (mut group, mut prev) = (0usize, None::<Instant>);
+    let mut ordered = Vec::with_capacity(keyed.len());
+    for (at, change) in keyed {
+        let apart = prev
+            .zip(at)
+            .is_none_or(|(p, a)| a.saturating_duration_since(p) > together);
+        if apart && !ordered.is_empty() {
+            group += 1;
+        }
+        prev = at.or(prev);
+        ordered.push((group, change.directions.iter().min().copied(), change));
+    }
+    ordered.sort_by_key(|(group, lowest, _)| (*group, *lowest));
+    ordered.into_iter().map(|(_, _, c)| c).collect()
+}
+
 #[cfg(test)]
 mod tests {
     use std::collections::BTreeMap;
@@ -285,6 +317,23 @@ mod tests {
             .collect();
         // 3 → 4 is used by 3, 2, 1 (3 first); 4 → 3 by 4, then 5.
         assert_eq!(ranks, vec![Some(2), Some(1), Some(0), Some(0), Some(1)]);
+    }
+
+    #[test]
+    fn changes_go_in_by_arrival_and_by_link_when_they_arrived_together() {
+        let change = |a: u32, b: u32| LinkChange {
+            news: News::Bad,
+            directions: vec![(RouterId(b), RouterId(a)), (RouterId(a), RouterId(b))],
+        };
+        let at = |ms: u64| Some(Instant::from_millis(ms));
+        let lowest = |order: Vec<LinkChange>| -> Vec<u32> {
+            order.iter().map(|c| c.directions[1].0 .0).collect()
+        };
+        let changes = vec![change(7, 8), change(3, 4), change(5, 6), change(1, 2)];
+        let gap = Duration::from_millis(50);
+        // 3–4 and 7–8 within 50 ms of each other (the lower first), 1–2 later, 5–6 last.
+        let order = sequence(changes, &[at(1_030), at(1_000), at(1_400), at(1_090)], gap);
+        assert_eq!(lowest(order), vec![3, 7, 1, 5]);
     }
 
     #[test]

@@ -154,6 +154,33 @@ impl Graph {
         graph
     }
 
+    /// `new` with the directed links `from_old` picks as they are in `old` (present or not, with
+    /// `old`'s metric and interface): the topology between two SPF runs' graphs with only some of
+    /// the changes applied.
+    pub fn blend(
+        old: &Graph,
+        new: &Graph,
+        from_old: impl Fn((RouterId, RouterId)) -> bool,
+    ) -> Graph {
+        let mut links = Vec::with_capacity(new.edges.len() + new.ids.len());
+        for (g, old) in [(new, false), (old, true)] {
+            for (u, &router) in g.ids.iter().enumerate() {
+                links.push(AdvertisedLink { router, link: None });
+                for e in g.links(u) {
+                    let to = g.ids[e.to];
+                    if from_old((router, to)) == old {
+                        let metric = u16::try_from(e.metric).unwrap_or(u16::MAX);
+                        links.push(AdvertisedLink {
+                            router,
+                            link: Some((to, metric, e.interface_id)),
+                        });
+                    }
+                }
+            }
+        }
+        Self::from_links(links)
+    }
+
     /// The same routers with every link turned around (`to` is then the advertising router and
     /// the metric its side's); of the links into a router, those from lower indices come first.
     /// Linear in the links (counting sort).
