@@ -82,9 +82,9 @@ fn a_second_planned_change_while_routes_are_held_keeps_the_first_ones_order() {
 
 #[test]
 fn two_planned_changes_seen_in_one_spf_run_keep_each_ones_order() {
-    // Raised together or within one SPF back-off delay: most routers see both in one run, and
-    // each route must follow the order of the change it crosses.
-    for gap_ms in [0, 60, 150] {
+    // Raised together or close: routers hear the two in either order, in one SPF run or two, and
+    // must still agree on which goes first.
+    for gap_ms in [0, 30, 150] {
         let ordered = broken_during_raises(true, Some(Duration::from_millis(gap_ms)));
         assert!(
             ordered.iter().all(|&w| w == 0),
@@ -123,8 +123,8 @@ fn broken_during_gain_then_raise(gap: Duration) -> Vec<usize> {
 
 #[test]
 fn a_raise_soon_after_a_gain_goes_in_after_it() {
-    // Further apart than INITIAL_SPF_DELAY, closer than the gain's ranks: most routers see both
-    // in one SPF run, some in two.
+    // At once, or further apart than INITIAL_SPF_DELAY but within the gain's ranks: routers see
+    // both in one SPF run or in two, and a route crossing both must take the gain first.
     for gap_ms in [0, 60, 80, 150, 400] {
         let broken = broken_during_gain_then_raise(Duration::from_millis(gap_ms));
         assert!(

@@ -100,6 +100,25 @@ struct Held {
     at: Instant,
     prefix: Prefix,
     route: Option<Route>,
+    /// The [`Sequence`] it belongs to.
+    sequence: u64,
+}
+
+/// Planned changes that arrived close together, sequenced as one: while none of their routes
+/// has gone in, another change arriving soon enough joins them and they are sequenced again
+/// from the topology before the first (`ofib::sequence`), so that every router that heard them
+/// within INITIAL_SPF_DELAY of each other orders them the same way, whether it saw them in one
+/// SPF run or several.
+#[derive(Debug, Clone)]
+struct Sequence {
+    id: u64,
+    /// The topology before the first of them, and its directed links.
+    base: Topology,
+    base_edges: EdgeMetrics,
+    /// When the last of them arrived.
+    last_learnt: Instant,
+    /// Whether a route of theirs has gone in (the sequence can no longer change).
+    started: bool,
 }
 
 #[derive(Debug, Clone, Copy, Default)]
@@ -130,6 +149,9 @@ pub struct Instance {
     /// planned change arriving while an earlier one's are held gets its own turn, so the earlier
     /// one's still go in at theirs (at most [`MAX_HELD`] per prefix).
     held: VecDeque<Held>,
+    /// The latest planned changes' [`Sequence`], and the last sequence number given out.
+    sequence: Option<Sequence>,
+    sequences: u64,
     /// Installed, ascending by prefix (one route per prefix).
     routes: Vec<Route>,
     routes_changed: bool,
@@ -155,6 +177,8 @@ impl Instance {
             edges: EdgeMetrics::new(),
             topology: Topology::default(),
             held: VecDeque::new(),
+            sequence: None,
+            sequences: 0,
             routes: Vec::new(),
             routes_changed: false,
             auth_seq: 0,
@@ -790,20 +814,57 @@ impl Instance {
         }
         // The topology is kept only for ordered FIB installation.
         let edges = new.graph.edge_metrics();
-        let changes = ofib::planned_changes(&self.edges, &edges);
-        self.edges = edges;
+        let old_edges = core::mem::replace(&mut self.edges, edges);
         let old = core::mem::replace(&mut self.topology, new);
-        let Some(changes) = changes else {
+        let Some(changes) = ofib::planned_changes(&old_edges, &self.edges) else {
             // Unplanned (a failure): converge now (RFC 6976 §4).
             self.held.clear();
+            self.sequence = None;
             self.install(routes);
             return;
         };
-        // Several planned changes in one run go in one after the other, each through the topology
-        // with it and the earlier ones applied (RFC 6976 orders one change at a time).
+        if changes.is_empty() {
+            let sequence = self.sequence.as_ref().map_or(0, |s| s.id);
+            self.hold(now, routes, &BTreeMap::new(), sequence);
+            return;
+        }
+        let together = self.config.timers.initial_spf_delay;
+        let first = changes.iter().filter_map(|c| self.learnt(c)).min();
+        let joined = self
+            .sequence
+            .take()
+            .filter(|s| {
+                !s.started
+                    && first.is_some_and(|f| f.saturating_duration_since(s.last_learnt) <= together)
+            })
+            .and_then(|s| {
+                let all = ofib::planned_changes(&s.base_edges, &self.edges)?;
+                Some((s, all))
+            });
+        let (id, base, base_edges, changes) = match joined {
+            Some((s, all)) => {
+                // Nothing of it has gone in: sequenced again with the new changes.
+                self.held.retain(|h| h.sequence != s.id);
+                (s.id, s.base, s.base_edges, all)
+            }
+            None => {
+                self.sequences += 1;
+                (self.sequences, old, old_edges, changes)
+            }
+        };
         let learnt: Vec<Option<Instant>> = changes.iter().map(|c| self.learnt(c)).collect();
-        let changes = ofib::sequence(changes, &learnt, self.config.timers.initial_spf_delay);
-        let mut before = old;
+        let last_learnt = learnt.iter().flatten().max().copied().unwrap_or(now);
+        let changes = ofib::sequence(changes, &learnt, together);
+        self.sequence = Some(Sequence {
+            id,
+            base: base.clone(),
+            base_edges,
+            last_learnt,
+            started: false,
+        });
+        // One change at a time (RFC 6976), each through the topology with it and the earlier
+        // ones applied, its routes held at its own rank and after the earlier ones'.
+        let mut before = base;
         for (k, change) in changes.iter().enumerate() {
             let later: Vec<(RouterId, RouterId)> = changes[k + 1..]
                 .iter()
@@ -819,13 +880,10 @@ impl Instance {
                 Some(t) => self.routes_of(&t.destinations),
                 None => routes.clone(),
             };
-            self.hold(now, stage, &waits);
+            self.hold(now, stage, &waits, id);
             if let Some(after) = after {
                 before = after;
             }
-        }
-        if changes.is_empty() {
-            self.hold(now, routes, &BTreeMap::new());
         }
     }
 
@@ -907,8 +965,15 @@ impl Instance {
     }
 
     /// Schedules the move to `routes` (ascending by prefix), each prefix's change at its wait
-    /// (at once without one) and after the changes of that prefix already held.
-    fn hold(&mut self, now: Instant, routes: Vec<Route>, waits: &BTreeMap<Prefix, Instant>) {
+    /// (at once without one) and after the changes of that prefix already held, as part of
+    /// `sequence`.
+    fn hold(
+        &mut self,
+        now: Instant,
+        routes: Vec<Route>,
+        waits: &BTreeMap<Prefix, Instant>,
+        sequence: u64,
+    ) {
         // Where each prefix's route stands once everything held has gone in.
         let mut latest: BTreeMap<Prefix, Option<Route>> =
             self.routes.iter().map(|r| (r.prefix, Some(*r))).collect();
@@ -930,11 +995,17 @@ impl Instance {
         for (prefix, route) in changed {
             let wait = waits.get(&prefix).copied().unwrap_or(now);
             match last_held.get(&prefix) {
-                None if wait <= now => self.set_route(prefix, route),
+                None if wait <= now => {
+                    if waits.contains_key(&prefix) {
+                        self.started(sequence);
+                    }
+                    self.set_route(prefix, route);
+                }
                 None => self.push_held(Held {
                     at: wait,
                     prefix,
                     route,
+                    sequence,
                 }),
                 Some(&(last, count)) if count >= MAX_HELD => {
                     // Shares the turn of that prefix's last held change.
@@ -943,6 +1014,7 @@ impl Instance {
                             at: last.max(wait),
                             prefix,
                             route,
+                            sequence,
                         };
                     }
                     self.held.make_contiguous().sort_by_key(|h| h.at);
@@ -951,8 +1023,16 @@ impl Instance {
                     at: last.max(wait),
                     prefix,
                     route,
+                    sequence,
                 }),
             }
+        }
+    }
+
+    /// A route of `sequence` has gone in.
+    fn started(&mut self, sequence: u64) {
+        if let Some(s) = self.sequence.as_mut().filter(|s| s.id == sequence) {
+            s.started = true;
         }
     }
 
@@ -1142,6 +1222,7 @@ impl Instance {
         }
         while let Some(h) = self.held.front().copied().filter(|h| h.at <= now) {
             self.held.pop_front();
+            self.started(h.sequence);
             self.set_route(h.prefix, h.route);
         }
         self.finish(now);
