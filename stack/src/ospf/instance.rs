@@ -44,6 +44,14 @@ const PLANNED_MARGIN: Duration = Duration::from_secs(1);
 /// orders one change at a time): planned changes overlapping beyond it share the last turn.
 const MAX_HELD: usize = 8;
 
+/// Planned link changes sequenced at once (implementation bound): more in one SPF run (a router's
+/// first adjacency, a partition healing, hundreds of links "gained") converge at once, as
+/// RFC 6976 §4 does for what it does not order.
+const MAX_SEQUENCED: usize = 8;
+
+/// The [`Held::sequence`] of route changes outside any sequence of planned changes.
+const NO_SEQUENCE: u64 = 0;
+
 /// An OSPF packet for a link: send it with `Router::send_on(now, iface, src, dst, OSPF, 1, payload)`.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct OspfTransmit {
@@ -824,8 +832,7 @@ impl Instance {
             return;
         };
         if changes.is_empty() {
-            let sequence = self.sequence.as_ref().map_or(0, |s| s.id);
-            self.hold(now, routes, &BTreeMap::new(), sequence);
+            self.hold(now, routes, &BTreeMap::new(), NO_SEQUENCE);
             return;
         }
         let together = self.config.timers.initial_spf_delay;
@@ -843,15 +850,28 @@ impl Instance {
             });
         let (id, base, base_edges, changes) = match joined {
             Some((s, all)) => {
-                // Nothing of it has gone in: sequenced again with the new changes.
+                // Nothing of it has gone in: sequenced again with the new changes, from the
+                // topology before the first with today's prefixes.
                 self.held.retain(|h| h.sequence != s.id);
-                (s.id, s.base, s.base_edges, all)
+                let base = self.topology_of(s.base.graph, now);
+                (s.id, base, s.base_edges, all)
             }
             None => {
                 self.sequences += 1;
                 (self.sequences, old, old_edges, changes)
             }
         };
+        if changes.len() > MAX_SEQUENCED {
+            self.held.clear();
+            self.sequence = None;
+            self.install(routes);
+            return;
+        }
+        if changes.is_empty() {
+            // The new changes undid the held ones.
+            self.hold(now, routes, &BTreeMap::new(), NO_SEQUENCE);
+            return;
+        }
         let learnt: Vec<Option<Instant>> = changes.iter().map(|c| self.learnt(c)).collect();
         let last_learnt = learnt.iter().flatten().max().copied().unwrap_or(now);
         let changes = ofib::sequence(changes, &learnt, together);
@@ -864,15 +884,16 @@ impl Instance {
         });
         // One change at a time (RFC 6976), each through the topology with it and the earlier
         // ones applied, its routes held at its own rank and after the earlier ones'.
+        let stage_of: BTreeMap<(RouterId, RouterId), usize> = changes
+            .iter()
+            .enumerate()
+            .flat_map(|(k, c)| c.directions.iter().map(move |&d| (d, k)))
+            .collect();
         let mut before = base;
         for (k, change) in changes.iter().enumerate() {
-            let later: Vec<(RouterId, RouterId)> = changes[k + 1..]
-                .iter()
-                .flat_map(|c| c.directions.iter().copied())
-                .collect();
-            let after = (!later.is_empty()).then(|| {
-                let graph =
-                    Graph::blend(&before.graph, &self.topology.graph, |d| later.contains(&d));
+            let after = (k + 1 < changes.len()).then(|| {
+                let later = |d| stage_of.get(&d).is_some_and(|&s| s > k);
+                let graph = Graph::blend(&before.graph, &self.topology.graph, later);
                 self.topology_of(graph, now)
             });
             let waits = self.install_at(change, &before, after.as_ref().unwrap_or(&self.topology));
@@ -992,6 +1013,7 @@ impl Instance {
             .filter(|(p, r)| latest.get(p).copied().flatten() != *r)
             .chain(gone)
             .collect();
+        let mut resort = false;
         for (prefix, route) in changed {
             let wait = waits.get(&prefix).copied().unwrap_or(now);
             match last_held.get(&prefix) {
@@ -1017,7 +1039,7 @@ impl Instance {
                             sequence,
                         };
                     }
-                    self.held.make_contiguous().sort_by_key(|h| h.at);
+                    resort = true;
                 }
                 Some(&(last, _)) => self.push_held(Held {
                     at: last.max(wait),
@@ -1027,11 +1049,19 @@ impl Instance {
                 }),
             }
         }
+        if resort {
+            // Stable: a prefix's changes keep their order.
+            self.held.make_contiguous().sort_by_key(|h| h.at);
+        }
     }
 
     /// A route of `sequence` has gone in.
     fn started(&mut self, sequence: u64) {
-        if let Some(s) = self.sequence.as_mut().filter(|s| s.id == sequence) {
+        if let Some(s) = self
+            .sequence
+            .as_mut()
+            .filter(|s| sequence != NO_SEQUENCE && s.id == sequence)
+        {
             s.started = true;
         }
     }

@@ -183,9 +183,10 @@ pub fn destinations_across(graph: &Graph, tree: &Tree, change: &LinkChange) -> V
 
 /// The order in which to install several planned changes seen in one SPF run (`learnt`: when
 /// each one's last Router-LSA arrived): by arrival, as a router that saw them in separate runs
-/// orders them; but changes that arrived within `together` (INITIAL_SPF_DELAY) of each other
-/// may have arrived the other way round elsewhere, and a router in QUIET saw them in one run:
-/// among them the lowest link goes first, an order every such router agrees on.
+/// orders them; but a run of changes each arriving within `together` (INITIAL_SPF_DELAY) of the
+/// one before may have arrived in another order elsewhere, and a router in QUIET saw them in
+/// one SPF run: within such a run the lowest link goes first, an order every such router
+/// agrees on.
 pub fn sequence(
     changes: Vec<LinkChange>,
     learnt: &[Option<Instant>],
