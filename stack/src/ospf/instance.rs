@@ -826,9 +826,7 @@ impl Instance {
         let old = core::mem::replace(&mut self.topology, new);
         let Some(changes) = ofib::planned_changes(&old_edges, &self.edges) else {
             // Unplanned (a failure): converge now (RFC 6976 §4).
-            self.held.clear();
-            self.sequence = None;
-            self.install(routes);
+            self.converge_now(routes);
             return;
         };
         if changes.is_empty() {
@@ -862,9 +860,7 @@ impl Instance {
             }
         };
         if changes.len() > MAX_SEQUENCED {
-            self.held.clear();
-            self.sequence = None;
-            self.install(routes);
+            self.converge_now(routes);
             return;
         }
         if changes.is_empty() {
@@ -906,6 +902,13 @@ impl Instance {
                 before = after;
             }
         }
+    }
+
+    /// Installs `routes` now, dropping whatever is held.
+    fn converge_now(&mut self, routes: Vec<Route>) {
+        self.held.clear();
+        self.sequence = None;
+        self.install(routes);
     }
 
     /// SPF on `graph`: our tree and the prefix routes.
