@@ -457,5 +457,30 @@ mod tests {
             }
             prop_assert!(graph.distances_to(graph.len()).iter().all(|&d| d == UNREACHABLE));
         }
+
+        /// A blend takes each link from the graph the predicate says: all from `new`, all from
+        /// `old`, or split by (unordered) link.
+        #[test]
+        fn a_blend_takes_each_link_from_its_side(
+            old in prop::collection::vec((1u32..=6, 1u32..=6, 0u16..8), 0..20),
+            new in prop::collection::vec((1u32..=6, 1u32..=6, 0u16..8), 0..20),
+        ) {
+            let graph = |links: &[(u32, u32, u16)]| {
+                Graph::from_links(links.iter().flat_map(|&(a, b, metric)| {
+                    [(a, b), (b, a)].map(|(from, to)| AdvertisedLink {
+                        router: RouterId(from),
+                        link: Some((RouterId(to), metric, 0)),
+                    })
+                }))
+            };
+            let (old, new) = (graph(&old), graph(&new));
+            let odd = |(a, b): (RouterId, RouterId)| (a.0 + b.0) % 2 == 1;
+            prop_assert_eq!(Graph::blend(&old, &new, |_| false).edge_metrics(), new.edge_metrics());
+            prop_assert_eq!(Graph::blend(&old, &new, |_| true).edge_metrics(), old.edge_metrics());
+            let mut split: EdgeMetrics = old.edge_metrics().into_iter().filter(|e| odd(e.0)).collect();
+            split.extend(new.edge_metrics().into_iter().filter(|e| !odd(e.0)));
+            split.sort_unstable();
+            prop_assert_eq!(Graph::blend(&old, &new, odd).edge_metrics(), split);
+        }
     }
 }
