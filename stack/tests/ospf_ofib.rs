@@ -1,24 +1,14 @@
 //! Ordered FIB installation (RFC 6976) on the 3 × 4 Walker grid with 10 ms links: after a
 //! predicted loss raises a link's cost, forwarding between every pair arrives at every instant of
 //! the convergence; plain OSPF (routes installed when SPF runs) micro-loops on the same changes.
+//! The same with two planned changes close together (two raises, a gain and a raise).
 
 mod ospf_common;
 
 use core::time::Duration;
 
-use ospf_common::{walker_grid, Link, Net};
+use ospf_common::{walker_grid, Net};
 use stack::net::IfaceId;
-use stack::time::Instant;
-
-/// Tells both ends of `link` that it comes up (`up`) or goes at `at`.
-fn predict(net: &mut Net, link: Link, at: Instant, up: bool) {
-    for (node, iface) in [link.a, link.b] {
-        let now = net.now;
-        net.nodes[node]
-            .handle_predicted_link_change(now, IfaceId(iface), at, up)
-            .unwrap();
-    }
-}
 
 /// For each link of the grid in turn, a fresh converged network with `ordered_fib` told of the
 /// link's loss 30 s ahead (and, with `then`, of the loss of the link half the list on that much later: a second
@@ -34,9 +24,9 @@ fn broken_during_raises(ordered_fib: bool, then: Option<Duration>) -> Vec<usize>
             assert_eq!(net.broken_pairs(), 0, "not converged before link {i}");
             let at = net.now + Duration::from_secs(30);
             let link = net.links[i];
-            let second = then.map(|d| (net.links[(i + edges.len() / 2) % edges.len()], at + d));
-            for (link, at) in [(link, at)].into_iter().chain(second) {
-                predict(&mut net, link, at, false);
+            let second = then.map(|d| ((i + edges.len() / 2) % edges.len(), at + d));
+            for (j, at) in [(i, at)].into_iter().chain(second) {
+                net.predict(j, at, false);
             }
             let mut worst = 0;
             net.run_until_with(at - Duration::from_secs(1), |net| {
@@ -107,9 +97,12 @@ fn broken_during_gain_then_raise(gap: Duration) -> Vec<usize> {
             assert_eq!(net.broken_pairs(), 0, "not converged without link {i}");
             let gain = net.now + Duration::from_secs(30);
             let lead = net.nodes[0].config().timers.predicted_lead;
-            let (link, other) = (net.links[i], net.links[(i + edges.len() / 2) % edges.len()]);
-            predict(&mut net, link, gain, true);
-            predict(&mut net, other, gain + lead + gap, false);
+            net.predict(i, gain, true);
+            net.predict(
+                (i + edges.len() / 2) % edges.len(),
+                gain + lead + gap,
+                false,
+            );
             net.run_until(gain - Duration::from_millis(1));
             net.links[i].up = true;
             let mut worst = 0;

@@ -24,16 +24,49 @@ pub struct Link {
     pub up: bool,
 }
 
-/// A packet on a link with a delay: (arrival, order, to node, iface, src, payload).
-type Timed = (Instant, u64, usize, u32, Ipv6Addr, Vec<u8>);
+/// A packet on a link with a delay: (arrival, order, to node, iface, src, payload, bit flipped).
+type Timed = (Instant, u64, usize, u32, Ipv6Addr, Vec<u8>, bool);
+
+/// What the links do to packets sent before `until` (seeded, reproducible): lose, duplicate,
+/// delay by up to `jitter` more (so reorder) and flip one bit, each with its probability.
+#[derive(Debug, Clone)]
+pub struct Impairment {
+    pub seed: u64,
+    pub until: Instant,
+    pub lose: f64,
+    pub duplicate: f64,
+    pub flip: f64,
+    pub jitter: Duration,
+    /// Flipped packets delivered, and how many of them the receiver refused (counted).
+    pub flipped: u64,
+    pub flipped_refused: u64,
+}
+
+impl Impairment {
+    /// Uniform in [0, 1) (xorshift64*).
+    fn roll(&mut self) -> f64 {
+        self.seed ^= self.seed >> 12;
+        self.seed ^= self.seed << 25;
+        self.seed ^= self.seed >> 27;
+        (self.seed.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// Packets a router refused (undecodable, bad checksum or trailer, not for it).
+fn refused(node: &Instance) -> u64 {
+    let s = node.stats();
+    s.malformed + s.checksum + s.auth + s.mismatch + s.mtu_mismatch + s.lsa_checksum
+}
 
 pub struct Net {
     pub nodes: Vec<Instance>,
     pub links: Vec<Link>,
     pub now: Instant,
     pub routes: Vec<Vec<Route>>,
-    /// Packets in flight: (to node, iface, src, payload).
-    queue: VecDeque<(usize, u32, Ipv6Addr, Vec<u8>)>,
+    /// Packets in flight: (to node, iface, src, payload, bit flipped).
+    queue: VecDeque<(usize, u32, Ipv6Addr, Vec<u8>, bool)>,
+    /// Link impairments (delayed links only).
+    pub impair: Option<Impairment>,
     pub delivered: u64,
     /// Drop this many of the next Link State Updates (loss on the links).
     pub drop_updates: usize,
@@ -115,6 +148,7 @@ impl Net {
             links,
             now: Instant::from_secs(1),
             queue: VecDeque::new(),
+            impair: None,
             delivered: 0,
             drop_updates: 0,
             delay: Duration::ZERO,
@@ -155,19 +189,16 @@ impl Net {
                         continue;
                     };
                     if self.delay.is_zero() {
-                        self.queue.push_back((to, iface, t.src, t.payload));
+                        self.queue.push_back((to, iface, t.src, t.payload, false));
                     } else {
-                        self.sent += 1;
-                        let at = self.now + self.delay;
-                        self.timed
-                            .push(Reverse((at, self.sent, to, iface, t.src, t.payload)));
+                        self.send_delayed(to, iface, t.src, t.payload);
                     }
                 }
                 if let Some(routes) = self.nodes[node].poll_routes() {
                     self.routes[node] = routes;
                 }
             }
-            let Some((to, iface, src, payload)) = self.queue.pop_front() else {
+            let Some((to, iface, src, payload, flipped)) = self.queue.pop_front() else {
                 return;
             };
             if payload.get(1) == Some(&4) && self.drop_updates > 0 {
@@ -176,9 +207,50 @@ impl Net {
             }
             self.delivered += 1;
             let dst = stack::net::ipv6::ALL_SPF_ROUTERS;
+            let before = refused(&self.nodes[to]);
             self.nodes[to].handle_packet(self.now, IfaceId(iface), src, dst, &payload);
+            if let (true, Some(imp)) = (flipped, self.impair.as_mut()) {
+                imp.flipped += 1;
+                imp.flipped_refused += u64::from(refused(&self.nodes[to]) > before);
+            }
         }
         panic!("packet storm: the network never went quiet");
+    }
+
+    /// Puts a packet on a delayed link, through the impairment while it lasts.
+    fn send_delayed(&mut self, to: usize, iface: u32, src: Ipv6Addr, mut payload: Vec<u8>) {
+        let mut copies = 1;
+        let mut extra = [Duration::ZERO; 2];
+        let mut flipped = false;
+        if let Some(imp) = self.impair.as_mut().filter(|i| self.now < i.until) {
+            if imp.roll() < imp.lose {
+                return;
+            }
+            if imp.roll() < imp.duplicate {
+                copies = 2;
+            }
+            for e in &mut extra {
+                *e = imp.jitter.mul_f64(imp.roll());
+            }
+            if imp.roll() < imp.flip && !payload.is_empty() {
+                let bit = (imp.roll() * (payload.len() * 8) as f64) as usize;
+                payload[bit / 8] ^= 1 << (bit % 8);
+                flipped = true;
+            }
+        }
+        for e in extra.into_iter().take(copies) {
+            self.sent += 1;
+            let at = self.now + self.delay + e;
+            self.timed.push(Reverse((
+                at,
+                self.sent,
+                to,
+                iface,
+                src,
+                payload.clone(),
+                flipped,
+            )));
+        }
     }
 
     /// Replaces node `i` by a fresh instance with the same configuration and interfaces (a restart:
@@ -228,10 +300,14 @@ impl Net {
             self.now = self.now.max(next);
             let now = self.now;
             while self.timed.peek().is_some_and(|Reverse(p)| p.0 <= now) {
-                let Some(Reverse((_, _, to, iface, src, payload))) = self.timed.pop() else {
+                let Some(Reverse((_, _, to, iface, src, payload, flipped))) = self.timed.pop()
+                else {
                     break;
                 };
-                self.queue.push_back((to, iface, src, payload));
+                // A packet in flight when its link went down is lost with it.
+                if self.peer(to, iface).is_some() {
+                    self.queue.push_back((to, iface, src, payload, flipped));
+                }
             }
             for node in &mut self.nodes {
                 if node.poll_timeout().is_some_and(|t| t <= now) {
@@ -246,6 +322,16 @@ impl Net {
     pub fn run_for(&mut self, d: Duration) {
         let until = self.now + d;
         self.run_until(until);
+    }
+
+    /// Tells both ends of link `i` that it comes up (`up`) or goes at `at` (the contact plan).
+    pub fn predict(&mut self, i: usize, at: Instant, up: bool) {
+        let l = self.links[i];
+        for (node, iface) in [l.a, l.b] {
+            self.nodes[node]
+                .handle_predicted_link_change(self.now, IfaceId(iface), at, up)
+                .unwrap();
+        }
     }
 
     /// Cuts (or restores) link `i`; with `detect` the link layer tells both ends at once.
