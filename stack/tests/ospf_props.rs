@@ -24,10 +24,11 @@ proptest! {
         flip in 0.0..0.2f64,
         jitter_ms in 0u64..60,
         impaired_s in 10u64..60,
-        cut in proptest::option::of(0usize..11),
-        planned in proptest::option::of(0usize..11),
+        cut in proptest::option::of(any::<prop::sample::Index>()),
+        planned in proptest::option::of(any::<prop::sample::Index>()),
     ) {
         let (n, edges) = walker_grid(2, 3);
+        let (cut, planned) = (cut.map(|i| i.index(edges.len())), planned.map(|i| i.index(edges.len())));
         let mut net = Net::new(n, &edges, |_| {});
         net.delay = Duration::from_millis(10);
         let impaired = Duration::from_secs(impaired_s);
@@ -38,6 +39,8 @@ proptest! {
             duplicate,
             flip,
             jitter: Duration::from_millis(jitter_ms),
+            passed: 0,
+            corrupted: 0,
             flipped: 0,
             flipped_refused: 0,
         });
@@ -46,7 +49,8 @@ proptest! {
             net.set_link(i, false, true);
         }
         let end = net.now + impaired - impaired / 2 + Duration::from_secs(120);
-        // Not the link already cut, nor the station's other one (the station would be cut off).
+        // Not the link already cut, nor the station's other one (the station would be cut off;
+        // `walker_grid` lists its two links last).
         let station = [edges.len() - 2, edges.len() - 1];
         let apart = |j: usize| cut.is_some_and(|c| station.contains(&c) && station.contains(&j));
         if let Some(j) = planned.filter(|&j| Some(j) != cut && !apart(j)) {
@@ -63,5 +67,8 @@ proptest! {
         prop_assert_eq!(net.broken_pairs(), 0);
         let imp = net.impair.as_ref().unwrap();
         prop_assert_eq!(imp.flipped_refused, imp.flipped, "a corrupted packet was accepted");
+        // Not vacuous: with 20 corruptions expected, none at all would be a broken impairment
+        // (odds e^-20).
+        prop_assert!(imp.corrupted > 0 || (imp.passed as f64) * flip < 20.0, "{imp:?}");
     }
 }

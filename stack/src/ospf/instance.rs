@@ -44,9 +44,9 @@ const PLANNED_MARGIN: Duration = Duration::from_secs(1);
 /// orders one change at a time): planned changes overlapping beyond it share the last turn.
 const MAX_HELD: usize = 8;
 
-/// Planned link changes sequenced at once (implementation bound): more in one SPF run (a router's
-/// first adjacency, a partition healing, hundreds of links "gained") converge at once, as
-/// RFC 6976 §4 does for what it does not order.
+/// Planned link changes sequenced together (implementation bound): more in one sequence (a
+/// router's first adjacency, a partition healing: hundreds of links "gained" in one SPF run)
+/// converge at once, dropping whatever is held, as RFC 6976 §4 does for what it does not order.
 const MAX_SEQUENCED: usize = 8;
 
 /// The [`Held::sequence`] of route changes outside any sequence of planned changes.
@@ -848,16 +848,21 @@ impl Instance {
             });
         let (id, base, base_edges, changes) = match joined {
             Some((s, all)) => {
-                // Nothing of it has gone in: sequenced again with the new changes, from the
-                // topology before the first with today's prefixes.
-                self.held.retain(|h| h.sequence != s.id);
-                let base = self.topology_of(s.base.graph, now);
-                (s.id, base, s.base_edges, all)
+                // Nothing of it has gone in: sequenced again with the new changes (prefix-only
+                // updates held meanwhile come again from the last stage).
+                self.held
+                    .retain(|h| h.sequence != s.id && h.sequence != NO_SEQUENCE);
+                (s.id, s.base, s.base_edges, all)
             }
             None => {
                 self.sequences += 1;
                 (self.sequences, old, old_edges, changes)
             }
+        };
+        // The topology before the changes, with today's prefixes (one may have come with them).
+        let base = Topology {
+            destinations: base.tree.routes(self.lsdb.live_prefixes(now)),
+            ..base
         };
         if changes.len() > MAX_SEQUENCED {
             self.converge_now(routes);
@@ -1016,7 +1021,6 @@ impl Instance {
             .filter(|(p, r)| latest.get(p).copied().flatten() != *r)
             .chain(gone)
             .collect();
-        let mut resort = false;
         for (prefix, route) in changed {
             let wait = waits.get(&prefix).copied().unwrap_or(now);
             match last_held.get(&prefix) {
@@ -1026,12 +1030,6 @@ impl Instance {
                     }
                     self.set_route(prefix, route);
                 }
-                None => self.push_held(Held {
-                    at: wait,
-                    prefix,
-                    route,
-                    sequence,
-                }),
                 Some(&(last, count)) if count >= MAX_HELD => {
                     // Shares the turn of that prefix's last held change.
                     if let Some(h) = self.held.iter_mut().rev().find(|h| h.prefix == prefix) {
@@ -1042,20 +1040,18 @@ impl Instance {
                             sequence,
                         };
                     }
-                    resort = true;
                 }
-                Some(&(last, _)) => self.push_held(Held {
-                    at: last.max(wait),
+                held => self.held.push_back(Held {
+                    at: held.map_or(wait, |&(last, _)| last.max(wait)),
                     prefix,
                     route,
                     sequence,
                 }),
             }
         }
-        if resort {
-            // Stable: a prefix's changes keep their order.
-            self.held.make_contiguous().sort_by_key(|h| h.at);
-        }
+        // Stable: a prefix's new change is due no earlier than its held ones and comes after them,
+        // so each prefix's changes keep their order.
+        self.held.make_contiguous().sort_by_key(|h| h.at);
     }
 
     /// A route of `sequence` has gone in.
@@ -1067,12 +1063,6 @@ impl Instance {
         {
             s.started = true;
         }
-    }
-
-    /// Queues `held` after every change due no later than it.
-    fn push_held(&mut self, held: Held) {
-        let at = self.held.partition_point(|h| h.at <= held.at);
-        self.held.insert(at, held);
     }
 
     /// When the newest Router-LSA of `router` was installed here.

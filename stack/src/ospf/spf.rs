@@ -458,29 +458,33 @@ mod tests {
             prop_assert!(graph.distances_to(graph.len()).iter().all(|&d| d == UNREACHABLE));
         }
 
-        /// A blend takes each link from the graph the predicate says: all from `new`, all from
-        /// `old`, or split by (unordered) link.
+        /// A blend takes each directed link from the graph the predicate says (all from `new`,
+        /// all from `old`, or direction by direction) and keeps it when its reverse is there too.
         #[test]
         fn a_blend_takes_each_link_from_its_side(
-            old in prop::collection::vec((1u32..=6, 1u32..=6, 0u16..8), 0..20),
-            new in prop::collection::vec((1u32..=6, 1u32..=6, 0u16..8), 0..20),
+            old in prop::collection::vec((1u32..=6, 1u32..=6, 0u16..8, 0u16..8), 0..20),
+            new in prop::collection::vec((1u32..=6, 1u32..=6, 0u16..8, 0u16..8), 0..20),
+            salt in 0u32..4,
         ) {
-            let graph = |links: &[(u32, u32, u16)]| {
-                Graph::from_links(links.iter().flat_map(|&(a, b, metric)| {
-                    [(a, b), (b, a)].map(|(from, to)| AdvertisedLink {
+            let graph = |links: &[(u32, u32, u16, u16)]| {
+                Graph::from_links(links.iter().flat_map(|&(a, b, ab, ba)| {
+                    [(a, b, ab), (b, a, ba)].map(|(from, to, metric)| AdvertisedLink {
                         router: RouterId(from),
                         link: Some((RouterId(to), metric, 0)),
                     })
                 }))
             };
             let (old, new) = (graph(&old), graph(&new));
-            let odd = |(a, b): (RouterId, RouterId)| (a.0 + b.0) % 2 == 1;
             prop_assert_eq!(Graph::blend(&old, &new, |_| false).edge_metrics(), new.edge_metrics());
             prop_assert_eq!(Graph::blend(&old, &new, |_| true).edge_metrics(), old.edge_metrics());
-            let mut split: EdgeMetrics = old.edge_metrics().into_iter().filter(|e| odd(e.0)).collect();
-            split.extend(new.edge_metrics().into_iter().filter(|e| !odd(e.0)));
-            split.sort_unstable();
-            prop_assert_eq!(Graph::blend(&old, &new, odd).edge_metrics(), split);
+            let pick = |(a, b): (RouterId, RouterId)| (a.0 * 3 + b.0 + salt) % 2 == 1;
+            let mut taken: EdgeMetrics = old.edge_metrics().into_iter().filter(|e| pick(e.0)).collect();
+            taken.extend(new.edge_metrics().into_iter().filter(|e| !pick(e.0)));
+            let has = |d: (RouterId, RouterId)| taken.iter().any(|e| e.0 == d);
+            let mut expected: EdgeMetrics =
+                taken.iter().copied().filter(|&((a, b), _)| has((b, a))).collect();
+            expected.sort_unstable();
+            prop_assert_eq!(Graph::blend(&old, &new, pick).edge_metrics(), expected);
         }
     }
 }

@@ -37,6 +37,9 @@ pub struct Impairment {
     pub duplicate: f64,
     pub flip: f64,
     pub jitter: Duration,
+    /// Packets that went through it (not lost) and of those corrupted.
+    pub passed: u64,
+    pub corrupted: u64,
     /// Flipped packets delivered, and how many of them the receiver refused (counted).
     pub flipped: u64,
     pub flipped_refused: u64,
@@ -226,6 +229,7 @@ impl Net {
             if imp.roll() < imp.lose {
                 return;
             }
+            imp.passed += 1;
             if imp.roll() < imp.duplicate {
                 copies = 2;
             }
@@ -236,6 +240,7 @@ impl Net {
                 let bit = (imp.roll() * (payload.len() * 8) as f64) as usize;
                 payload[bit / 8] ^= 1 << (bit % 8);
                 flipped = true;
+                imp.corrupted += 1;
             }
         }
         for e in extra.into_iter().take(copies) {
