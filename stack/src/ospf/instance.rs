@@ -883,8 +883,21 @@ impl Instance {
             last_learnt,
             started: false,
         });
-        // One change at a time (RFC 6976), each through the topology with it and the earlier
-        // ones applied, its routes held at its own rank and after the earlier ones'.
+        self.hold_in_sequence(now, routes, base, &changes, id);
+    }
+
+    /// Holds the routes of `changes` (in order, from the topology `base` before them, as
+    /// sequence `id`) one change at a time (RFC 6976): each through the topology with it and the
+    /// earlier ones applied, its routes held at its own rank and after the earlier ones';
+    /// `routes` are the last stage's.
+    fn hold_in_sequence(
+        &mut self,
+        now: Instant,
+        routes: Vec<Route>,
+        base: Topology,
+        changes: &[ofib::LinkChange],
+        id: u64,
+    ) {
         let stage_of: BTreeMap<(RouterId, RouterId), usize> = changes
             .iter()
             .enumerate()
