@@ -59,28 +59,31 @@ fn ordered_fib_keeps_every_instant_loop_free_and_plain_ospf_does_not() {
     );
 }
 
-#[test]
-fn a_second_planned_change_while_routes_are_held_keeps_the_first_ones_order() {
-    for gap_ms in [300, 700, 1200] {
-        let ordered = broken_during_raises(true, Some(Duration::from_millis(gap_ms)));
+/// For each of `gaps_ms`, `broken(gap)` (most pairs broken per link) is 0 for every link.
+fn assert_never_broken(gaps_ms: &[u64], what: &str, broken: impl Fn(Duration) -> Vec<usize>) {
+    for &gap_ms in gaps_ms {
+        let worst = broken(Duration::from_millis(gap_ms));
         assert!(
-            ordered.iter().all(|&w| w == 0),
-            "second raise {gap_ms} ms later broke forwarding: {ordered:?}"
+            worst.iter().all(|&w| w == 0),
+            "{what} {gap_ms} ms apart broke forwarding: {worst:?}"
         );
     }
+}
+
+#[test]
+fn a_second_planned_change_while_routes_are_held_keeps_the_first_ones_order() {
+    assert_never_broken(&[300, 700, 1200], "two raises", |gap| {
+        broken_during_raises(true, Some(gap))
+    });
 }
 
 #[test]
 fn two_planned_changes_seen_in_one_spf_run_keep_each_ones_order() {
     // Raised together or close: routers hear the two in either order, in one SPF run or two, and
     // must still agree on which goes first.
-    for gap_ms in [0, 30, 150] {
-        let ordered = broken_during_raises(true, Some(Duration::from_millis(gap_ms)));
-        assert!(
-            ordered.iter().all(|&w| w == 0),
-            "second raise {gap_ms} ms later broke forwarding: {ordered:?}"
-        );
-    }
+    assert_never_broken(&[0, 30, 150], "two raises", |gap| {
+        broken_during_raises(true, Some(gap))
+    });
 }
 
 /// For each link of the grid in turn, down in a converged network, then predicted to come up
@@ -118,11 +121,9 @@ fn broken_during_gain_then_raise(gap: Duration) -> Vec<usize> {
 fn a_raise_soon_after_a_gain_goes_in_after_it() {
     // At once, or further apart than INITIAL_SPF_DELAY but within the gain's ranks: routers see
     // both in one SPF run or in two, and a route crossing both must take the gain first.
-    for gap_ms in [0, 60, 80, 150, 400] {
-        let broken = broken_during_gain_then_raise(Duration::from_millis(gap_ms));
-        assert!(
-            broken.iter().all(|&w| w == 0),
-            "raise {gap_ms} ms after the gain broke forwarding: {broken:?}"
-        );
-    }
+    assert_never_broken(
+        &[0, 60, 80, 150, 400],
+        "a gain and a raise",
+        broken_during_gain_then_raise,
+    );
 }
